@@ -92,6 +92,7 @@ REFERENCE_RADIUS = 0.3135      # m, UNLOADED_RADIUS of the TNO 205/60 R15 exampl
 REFERENCE_DEFLECTION = 0.05    # of R0: sets the half contact length a_ref that scales ELLIPS_SHIFT
 DEFAULTS = {"shift": 0.8, "length": 1.0, "height": 1.0, "order": 1.8, "nwidth": 10,
             "max_step": 0.025, "road_increment": 0.01}   # the last two in m at REFERENCE_RADIUS
+FIT_RIDGE = 1e-6               # of the cams' plane (`geometry.solve_plane`) on the road
 
 
 class Enveloping(ContactMethod):
@@ -276,19 +277,39 @@ class Enveloping(ContactMethod):
         cam_mu = np.take_along_axis(mu_c, best, axis=2)[:, :, 0, :]
         return cam_depth, cam_mu
 
+    def _reach_weight(self, u: np.ndarray) -> np.ndarray:
+        """Weight (-) of a lattice sample ``u`` (m) from its cam's centre: (1 − (u/reach)²)²,
+        1 at the centre, falling to 0 (with zero slope) at ±reach and 0 beyond, so that a
+        sample entering or leaving the reach changes nothing at once."""
+        t = np.clip(1.0 - (u / self.reach) ** 2, 0.0, 1.0)
+        return t * t
+
     def _on_road_share(self, phase: np.ndarray, depth_l: np.ndarray):
-        """Share (N, L) of each lane's lattice samples within the cams' reach that are on the
-        road (depth below `geometry.NO_ROAD_DEPTH` / 2): 1 on the road, 0 off it; and how far
-        (m, along the heading) the mean of those on the road lies from the mean of all (0 on
-        the road): where a lane's contact moves as it leaves the road."""
+        """How much of each cam's reach is on the road, weighted by `_reach_weight`.
+
+        A sample is on the road where its depth is below `geometry.NO_ROAD_DEPTH` / 2.
+
+        Returns
+        -------
+        cam_share : ndarray (N, 2, L)
+            Weighted share of each cam's samples that are on the road: 1 on the road, 0
+            with none within reach; the cam's weight in the effective plane.
+        lane_share : ndarray (N, L)
+            The same over both cams of a lane: the share of the lane's area that counts.
+        xi_shift : ndarray (N, L), m
+            How far along the heading the weighted mean of the lane's on-road samples lies
+            from that of all its samples (0 on the road): where its contact moves as it
+            leaves the road.
+        """
         u = self.u_lattice[None, None, :] - phase[:, :, None]              # (N, 2, J)
         xi = (self.cams[None, :, None] + u)[..., None]                       # (N, 2, J, 1)
-        in_reach = (np.abs(u) <= self.reach)[..., None]                    # (N, 2, J, 1)
-        on = in_reach & (depth_l < 0.5 * g.NO_ROAD_DEPTH)
-        n_in, n_on = in_reach.sum(axis=(1, 2)), on.sum(axis=(1, 2))
-        mean_in = (in_reach * xi).sum(axis=(1, 2)) / np.maximum(n_in, 1)
-        mean_on = (on * xi).sum(axis=(1, 2)) / np.maximum(n_on, 1)
-        return n_on / np.maximum(n_in, 1), np.where(n_on > 0, mean_on - mean_in, 0.0)
+        wt = self._reach_weight(u)[..., None]                                # (N, 2, J, 1)
+        on = np.where(depth_l < 0.5 * g.NO_ROAD_DEPTH, wt, 0.0)             # (N, 2, J, L)
+        cam_in, cam_on = wt.sum(axis=2), on.sum(axis=2)                      # (N, 2, 1), (N, 2, L)
+        lane_in, lane_on = cam_in.sum(axis=1), cam_on.sum(axis=1)            # (N, 1), (N, L)
+        mean_in = (wt * xi).sum(axis=(1, 2)) / lane_in
+        mean_on = (on * xi).sum(axis=(1, 2)) / np.where(lane_on > 0, lane_on, 1.0)
+        return cam_on / cam_in, lane_on / lane_in, np.where(lane_on > 0, mean_on - mean_in, 0.0)
 
     # -- evaluation ------------------------------------------------------------------------
     def _evaluate_compiled(self, road, centers, spin_axes) -> ContactPatch:
@@ -305,7 +326,7 @@ class Enveloping(ContactMethod):
                 c, y, px, py, pz, *g.query_raw(road, px, py), n0, mu0, ok0, frames, cos0, depth_q, phase,
                 self.radius, self.width, len(self.u_lattice), self.lanes, self.cams, self.w, self.r_lane,
                 self.u_lattice, self.reach, self.a_e, self.b_e, self.c_e, self.l_s, self.lane_width, self.spacing,
-                *self.table, 1e-6, self.allowance)
+                *self.table, FIT_RIDGE, self.allowance)
             return staged_patch(arrays, volume)
         c, y = g.wheel_inputs(centers, spin_axes)
         n0, z0, mu0, ok0 = g.patch_plane_at(road, c, y, self.radius, self.width, g.FRAME_REACH, g.FRAME_RISE)
@@ -320,7 +341,7 @@ class Enveloping(ContactMethod):
             c, y, frames, cos0, depth_q, n0, mu0, ok0 | any_ok, phase, pz, z, nq, mu, ok,
             self.cams, self.w, self.r_lane, self.u_lattice, self.reach, self.a_e, self.b_e, self.c_e,
             self.l_s, self.width,
-            self.lane_width, self.spacing, *self.table, 1e-6, self.radius)
+            self.lane_width, self.spacing, *self.table, FIT_RIDGE, self.radius)
         patch = patch_of(K.disc_patch(c, y, normal, point, pen, mu_eff, on_road, self.radius), on_road, volume)
         return guard(patch, c, y, self.radius, self.width, cap + self.allowance)
 
@@ -353,31 +374,36 @@ class Enveloping(ContactMethod):
         # 3. lower each cam onto its lane's profile, linear between the lattice samples:
         #    cam top H = max over |u| <= reach of contour(u) − depth(u), exactly per segment
         cam_depth, cam_mu = self._lower_cams(phase, depth_l, mu_l)     # (N, 2, L)
-        # a cam on the road sits within reach of the centre; one lowered onto the ramp toward
-        # off-road samples (`geometry.NO_ROAD_DEPTH`) beyond its reach does not
-        valid = cam_depth < 2.0 * self.b_e                               # (N, 2, L)
+        # each cam counts in the plane by the weighted share of its reach on the road
+        # (`_on_road_share`): a cam resting on a few samples at the end of its reach, the rest
+        # of it over no road, hangs low and must not pull the plane down at once; with no
+        # sample within reach it rests on the ramp toward `geometry.NO_ROAD_DEPTH` and counts 0
+        cam_w, share_l, xi_shift = self._on_road_share(phase, depth_l)  # (N, 2, L), (N, L), (N, L)
+        valid = cam_w > 0
 
-        # 4. least-squares plane through the 2·L cam points: depth = a + b ξ + c w
-        wgt = valid.reshape(n_wheels, -1).astype(float)
-        lane_ok = wgt.sum(axis=1) > 0
+        # 4. weighted least-squares plane through the 2·L cam points: depth = a + b ξ + c w
+        wgt = cam_w.reshape(n_wheels, -1).copy()
+        lane_ok = valid.reshape(n_wheels, -1).any(axis=1)
         wgt[~lane_ok] = 1.0
         xi_pts = np.repeat(self.cams, L)[None, :]
         w_pts = np.tile(self.w, 2)[None, :]
+        prior_c = g.camber_prior(n0, y, cos0)
+        # the cams' missing weight pulls the slopes toward the frame's (a ridge of
+        # `kernels.OFF_ROAD_PULL` per missing cam): the cams left on the road at its edge may span a
+        # lane or two, too narrow to tell a camber slope, and must not swing the plane as
+        # their weights change
+        s0 = wgt.sum(axis=1)
+        ridge = FIT_RIDGE + K.OFF_ROAD_PULL * (2 * L - s0) / s0
         a, b, cc = g.solve_plane(wgt, xi_pts, w_pts, np.where(valid, cam_depth, 0.0).reshape(n_wheels, -1),
-                                 np.zeros(n_wheels), g.camber_prior(n0, y, cos0), self.l_s, 0.5 * self.width)
-        # with less than half the cams on the road the slopes fade toward the frame's with
-        # that share (as `geometry.patch_plane`): a few cams at the road's edge cannot tell it
-        fade = np.minimum(2.0 * valid.reshape(n_wheels, -1).sum(axis=1) / (2 * L), 1.0)
-        b, cc = b * fade, g.camber_prior(n0, y, cos0) + (cc - g.camber_prior(n0, y, cos0)) * fade
+                                 np.zeros(n_wheels), prior_c, self.l_s, 0.5 * self.width, ridge)
         normal = g.normalize(z_w + b[:, None] * x + cc[:, None] * y)
         on_road = (ok0 | ok.reshape(n_wheels, -1).any(axis=1)) & lane_ok
 
         # 5. the tire's section against the effective plane under the centre (ξ = 0), per
         #    lane: the plane's depth a + c·w below the centre in the wheel plane, times the
-        #    share of the lane's samples within the cams' reach that are on the road (a lane
-        #    leaving the road fades out; the plane is not extrapolated over the road's edge)
+        #    weighted share of the lane's samples within the cams' reach that are on the road
+        #    (a lane leaving the road fades out; the plane is not extrapolated over its edge)
         depth_lane = a[:, None] + cc[:, None] * self.w[None, :]                        # (N, L)
-        share_l, xi_shift = self._on_road_share(phase, depth_l)
         area = self._lane_area(depth_lane) * share_l
         volume = area.sum(axis=1) * self.lane_width
         pen = g.equivalent_penetration(volume, self.table)
@@ -392,7 +418,8 @@ class Enveloping(ContactMethod):
         depth_p = a + b * xi_bar + cc * w_bar
         depth_p = np.where(touching, np.minimum(depth_p, np.sqrt(self.radius ** 2 - xi_bar ** 2)), depth_p)
         point = c + xi_bar[:, None] * x + w_bar[:, None] * y - depth_p[:, None] * z_w
-        lane_mu = np.where(valid, cam_mu, 0.0).sum(axis=1) / np.maximum(valid.sum(axis=1), 1)
+        cam_sum = cam_w.sum(axis=1)                                      # (N, L)
+        lane_mu = (cam_w * np.where(valid, cam_mu, 0.0)).sum(axis=1) / np.where(cam_sum > 0, cam_sum, 1.0)
         mu_eff = (share * lane_mu).sum(axis=1)
 
         patch = disc_patch(c, y, normal, point, np.where(touching, pen, 0.0),

@@ -18,6 +18,10 @@ from tireroad.jit import kernel
 MIN_CHORD_COSINE = 0.3
 LATTICE_OFFSET = 0.381966
 NO_ROAD_DEPTH = 1.0e3
+# Ridge per missing cam weight that pulls the enveloping plane's slopes toward the frame's
+# (`Enveloping._evaluate_numpy`, step 4): a cam off the road counts as a quarter of a cam's
+# spread (about that of an average cam: (l_s/2)² along, WIDTH²/12 across) of votes for them.
+OFF_ROAD_PULL = 0.25
 LEAN_COS = math.cos(math.radians(60.0))      # geometry.LEAN_UNCAPPED
 
 
@@ -496,30 +500,36 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
         for l in range(L):
             xi_pts[k * L + l], w_pts[k * L + l] = cams[k], w[l]
     lane_in, lane_on, xi_in, xi_on = np.empty(L), np.empty(L), np.empty(L), np.empty(L)
+    reach_w = np.empty(J)
     for i in range(m):
         w0, w1, w2 = frames[i, 3], frames[i, 4], frames[i, 5]
         n_valid = 0
         for l in range(L):
             lane_in[l], lane_on[l], xi_in[l], xi_on[l] = 0.0, 0.0, 0.0, 0.0
         for k in range(K):
+            cam_in = 0.0
             for j in range(J):                   # lattice nodes on this cam, clipped to its reach
                 u[j] = u_lattice[j] - phase[i, k]
                 v[j] = min(max(u[j], -reach), reach)
                 lift_v[j], slope_v[j] = _cam_contour_and_slope(v[j], a_e, b_e, c_e)
+                t = min(max(1.0 - (u[j] / reach) ** 2, 0.0), 1.0)      # Enveloping._reach_weight
+                reach_w[j] = t * t
+                cam_in += reach_w[j]
             for j in range(J - 1):
                 seg_ok[j] = u[j + 1] >= -reach and u[j] <= reach
             for l in range(L):
+                cam_on = 0.0
                 for j in range(J):
                     kk = ((i * K + k) * J + j) * L + l
                     dn[j] = _chord_depth(pz[kk], depth_q[i], z[kk], nq[kk, 0], nq[kk, 1], nq[kk, 2], ok[kk],
                                          w0, w1, w2)
                     mun[j] = mu[kk]
-                    if abs(u[j]) <= reach:
-                        lane_in[l] += 1.0
-                        xi_in[l] += cams[k] + u[j]
-                        if dn[j] < 0.5 * NO_ROAD_DEPTH:
-                            lane_on[l] += 1.0
-                            xi_on[l] += cams[k] + u[j]
+                    xi_in[l] += reach_w[j] * (cams[k] + u[j])
+                    if dn[j] < 0.5 * NO_ROAD_DEPTH:
+                        cam_on += reach_w[j]
+                        xi_on[l] += reach_w[j] * (cams[k] + u[j])
+                lane_in[l] += cam_in
+                lane_on[l] += cam_on
                 best, best_mu = -math.inf, 0.0
                 for j in range(J - 1):           # per segment: start, end, stationary point; first max wins
                     if not seg_ok[j]:
@@ -545,21 +555,24 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
                 q = k * L + l
                 cam_depth[q] = b_e - best
                 cam_mu[q] = best_mu
-                valid[q] = cam_depth[q] < 2.0 * b_e
+                wgt[q] = cam_on / cam_in                               # the cam's weight in the plane
+                valid[q] = wgt[q] > 0
                 n_valid += valid[q]
         lane_ok = n_valid > 0
+        s0 = 0.0
         for q in range(K * L):
-            wgt[q] = (1.0 if valid[q] else 0.0) if lane_ok else 1.0
+            if not lane_ok:
+                wgt[q] = 1.0
+            s0 += wgt[q]
             d_pts[q] = cam_depth[q] if valid[q] else 0.0
         prior_c = _camber_prior(n0[i, 0], n0[i, 1], n0[i, 2], y[i, 0], y[i, 1], y[i, 2], cos0[i])
-        a, b, cc = _solve_plane(wgt, xi_pts, w_pts, d_pts, 0.0, prior_c, l_s, 0.5 * width, fit_ridge)
-        fade = min(2.0 * n_valid / (K * L), 1.0)
-        b, cc = b * fade, prior_c + (cc - prior_c) * fade
+        ridge = fit_ridge + OFF_ROAD_PULL * (K * L - s0) / s0
+        a, b, cc = _solve_plane(wgt, xi_pts, w_pts, d_pts, 0.0, prior_c, l_s, 0.5 * width, ridge)
         nx, ny, nz = _plane_normal(frames, i, b, cc, y)
         on_road[i] = ok0[i] and lane_ok
         volume = 0.0
         for l in range(L):
-            share = lane_on[l] / max(lane_in[l], 1.0)
+            share = lane_on[l] / lane_in[l]
             area[l] = _segment_area(r_lane[l], r_lane[l] - (a + cc * w[l])) * share
             volume += area[l]
         volume *= lane_width
@@ -573,13 +586,13 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
             share = (area[l] if touching else 1.0) / total
             w_bar += share * w[l]
             if lane_on[l] > 0:
-                xi_bar += share * (xi_on[l] / lane_on[l] - xi_in[l] / max(lane_in[l], 1.0))
-            lane_sum, lane_n = 0.0, 0
+                xi_bar += share * (xi_on[l] / lane_on[l] - xi_in[l] / lane_in[l])
+            lane_sum, lane_w = 0.0, 0.0
             for k in range(K):
                 if valid[k * L + l]:
-                    lane_sum += cam_mu[k * L + l]
-                    lane_n += 1
-            mu_eff += share * (lane_sum / max(lane_n, 1))
+                    lane_sum += wgt[k * L + l] * cam_mu[k * L + l]
+                    lane_w += wgt[k * L + l]
+            mu_eff += share * (lane_sum / lane_w if lane_w > 0 else 0.0)
         t = a + b * xi_bar + cc * w_bar
         if touching:
             t = min(t, math.sqrt(radius * radius - xi_bar * xi_bar))
