@@ -1,0 +1,104 @@
+"""Every contact method is continuous where the road ends in NaN: a ragged edge, scan holes.
+
+A generated cobblestone road (`tireroad.roads.rough.cobblestone`: 1 cm grid, 10-15 cm
+blocks, joints 20-60 mm deep, NaN holes over 2 % of it, both edges ragged over 10 cm)
+and a wheel moved in 1 mm steps at a fixed height: sideways from the road over a ragged
+edge until it is off the road, and along the road with its outer shoulder in the ragged
+zone or through the holes. Over 1 mm the tire's geometry changes by 1 mm of travel, so
+the penetration may change by little:
+
+- the sampled methods (equivalent volume, enveloping) by at most 0.3 mm plus a tenth of
+  the on-road part's deepest overlap per mm: a tenth of the tread (one of the
+  ELLIPS_NWIDTH = 10 enveloping lanes) leaving the road at once; a road sample stepping
+  off the road takes far less. Before the enveloping cams were weighted by their smooth
+  on-road share, a cam holding on to one sample at the end of its reach counted fully
+  and the plane jumped: 12.5 mm of penetration over 1 mm sideways, 2.5 mm along;
+- the one-point follower by the road's own change under the footprint over that mm
+  (+0.3 mm, `test_contact_bounds`), its jumps at block walls;
+- none to 0 while the on-road part overlaps the rigid tire by > 5 mm with a fifth of the
+  footprint's bottom on the road (the one-point follower: with the middle half of its
+  tread overlapping by > 5 mm, its shoulders count only beyond the wheel's lean).
+
+The reference (deepest overlap, on-road share of the footprint) is the rigid cylinder's
+dense bottom line of `test_contact_bounds`, independent of the methods.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import tireroad as tr
+from tireroad.roads import rough
+
+from test_contact_bounds import cylinder_bottom, deepest_overlap, road_change, wheel_axes
+
+METHODS = ("one_point", "equivalent_volume", "enveloping")
+STEP = 0.001                 # m of travel between poses
+OVERLAP = 0.02               # m, rigid overlap at the line's start (its highest point)
+LINES = {   # start (x, y) m, direction, length m, heading rad
+    "sideways over the left edge, x = 0.6": ((0.6, 0.5), (0.0, 1.0), 0.6, 0.05),
+    "sideways over the right edge, x = 0.6": ((0.6, -0.5), (0.0, -1.0), 0.6, -0.05),
+    "sideways over the left edge, x = 2.3": ((2.3, 0.5), (0.0, 1.0), 0.6, 0.05),
+    "sideways over the right edge, x = 1.7": ((1.7, -0.5), (0.0, -1.0), 0.6, -0.05),
+    "along the left edge": ((0.5, 0.9), (1.0, 0.0), 2.0, 0.0),
+    "along the right edge, yawed": ((0.5, -0.88), (1.0, -0.01), 2.0, -0.01),
+    "along the middle, through holes": ((0.5, 0.0), (1.0, 0.0), 2.0, 0.0),
+}
+
+
+@pytest.fixture(scope="module")
+def road():
+    surface = rough.cobblestone(length=3.0, width=2.0, seed=3, hole_fraction=0.02, edge_nan=0.1)
+    assert np.isnan(surface.z).mean() > 0.05            # holes and ragged edges are there
+    return rough.as_grid_road(surface)
+
+
+@pytest.fixture(scope="module")
+def methods(tire):
+    return {m: tr.make_contact(m, tire) for m in METHODS}
+
+
+def sweep(road, tire, start, direction, length, heading):
+    """Wheel centres (N, 3) every `STEP` along a line at one height (`OVERLAP` at the
+    highest of its first 50 poses), spin axes, the rigid deepest overlap of the on-road
+    part (m, -inf off the road) and the share of the footprint's bottom line on the road."""
+    d = np.asarray(direction, float) / np.hypot(*direction)
+    s = np.arange(0.0, length + 1e-9, STEP)
+    c = np.column_stack([np.asarray(start)[None, :] + s[:, None] * d[None, :], np.zeros(len(s))])
+    y = wheel_axes(np.full(len(s), heading), np.zeros(len(s)))
+    r0, width = tire.unloaded_radius, tire.width
+    c[:, 2] = np.max(deepest_overlap(road, c[:50], y[:50], r0, width)) - OVERLAP
+    pts = cylinder_bottom(c, y, r0, width)
+    on = road.query(pts[..., 0].ravel(), pts[..., 1].ravel()).inside.reshape(pts.shape[:2])
+    return c, y, deepest_overlap(road, c, y, r0, width), on.mean(axis=1)
+
+
+@pytest.mark.parametrize("line", list(LINES))
+def test_a_millimetre_over_nan_edges_changes_the_penetration_by_little(road, methods, tire, line):
+    start, direction, length, heading = LINES[line]
+    c, y, ref, on_share = sweep(road, tire, start, direction, length, heading)
+    r0, width = tire.unloaded_radius, tire.width
+    if line.startswith("sideways"):
+        assert ref[0] > 0.01 and on_share[0] > 0.9 and not np.isfinite(ref[-1]), "must cross the edge"
+    else:
+        assert np.all(on_share > 0.3) and np.any(on_share < 1.0), "must run over NaN"
+    ref_on = np.where(np.isfinite(ref), np.maximum(ref, 0.0), 0.0)
+    step = np.diff(c, axis=0)
+    middle = deepest_overlap(road, c, y, r0, 0.5 * width)
+    for name, m in methods.items():
+        p = m.evaluate(road, c, y)
+        pen = np.where(p.in_contact, p.penetration, 0.0)
+        change = np.abs(np.diff(pen))
+        if name == "one_point":
+            allowed = road_change(road, c[:-1], y[:-1], r0, width, step) + 0.0003
+            holds = middle > 0.005
+        else:
+            allowed = 0.0003 + 0.1 * np.maximum(ref_on[:-1], ref_on[1:])
+            holds = (ref > 0.005) & (on_share >= 0.2)
+        bad = np.flatnonzero(change > allowed)
+        assert not bad.size, (name, f"{bad.size} steps, first at {bad[0]} mm: pen {pen[bad[0]]:.4f} -> "
+                                    f"{pen[bad[0] + 1]:.4f} m, allowed {allowed[bad[0]]:.4f} m")
+        drop = np.flatnonzero(holds & (pen <= 0.0))
+        assert not drop.size, (name, f"{drop.size} drop-outs, first at {drop[0]} mm: overlap "
+                                     f"{ref[drop[0]]:.4f} m, {on_share[drop[0]]:.0%} on the road")
