@@ -18,8 +18,10 @@ import tireroad as tr
 from tireroad import jit
 from tireroad.contact import geometry
 from tireroad.roads.mesh import MeshRoad
+from tireroad.roads.rdf2d import Road2D
 from tireroad.vehicle.driver import make_maneuver
 from tireroad.vehicle.model import load_vehicle
+from tireroad.vehicle import simulation
 from tireroad.vehicle.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,8 +52,22 @@ def mesh_road():
     return MeshRoad(np.column_stack([x.ravel(), y.ravel(), z.ravel()]), faces)
 
 
+def cobblestone_crg(tmp=[]):
+    """A 1 cm cobblestone OpenCRG road on a curved reference line, NaN holes (made once)."""
+    import tempfile
+    from tireroad.roads import rough
+
+    if not tmp:
+        tmp.append(tempfile.mkdtemp())
+    path = Path(tmp[0]) / "setts.crg"
+    if not path.exists():
+        rough.write_crg(path, rough.cobblestone(length=8.0, width=3.0, seed=4, hole_fraction=0.01), curvature=0.02)
+    return tr.load_road(path)
+
+
 ROADS = {"cleat": (lambda: tr.load_road(ROOT / "roads/cleat_10x50.rdf"), (27.6, 0.0, 0.0)),
-         "mesh": (mesh_road, (1.5, 0.0, 0.0))}
+         "mesh": (mesh_road, (1.5, 0.0, 0.0)),
+         "cobblestone CRG": (cobblestone_crg, (2.0, 0.0, 0.0))}
 
 
 def run(car, road, start, method, mode, monkeypatch, maneuver=None):
@@ -62,12 +78,15 @@ def run(car, road, start, method, mode, monkeypatch, maneuver=None):
             m.setattr(jit, "ENABLED", False)
         if mode == "separate":
             m.setattr(geometry, "staged_stencil", lambda *a, **k: None)
+            m.setattr(simulation, "kernel_road", lambda road: None)      # no fused contact either
         sim = Simulation(car, road, maneuver or make_maneuver("constant", 36.0), contact=method,
                          settle_time=SETTLE, start=start)
         try:
             if mode == "separate":
                 sim._fused = None
             assert (sim._fused is not None) == (mode == "fused")
+            if mode == "fused" and not isinstance(road, Road2D):
+                assert sim.groups[0].record is not None          # contact and tire in one call
             result = sim.run(DURATION)
         finally:
             sim.close()

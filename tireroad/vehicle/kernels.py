@@ -604,3 +604,50 @@ def tire_step(spin_axes, normal, point, centers, velocities, carrier_rates, in_c
 # `Monitor.kernel_state` of no monitor (4 wheels): the compiled step's arguments when it checks nothing
 _NO_MONITOR = (False, np.zeros((8, 4)), np.zeros((2, 4)), np.zeros((2, 4)), np.zeros((2, 4), np.int64),
                np.zeros((6, 4), bool), np.zeros((6, 4), bool), np.zeros((6, 4)))
+
+
+def contact_tire_step(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel, travel_rate,
+                      susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit, prev, valid, mob, drive,
+                      brake, steer, record, row, monitor=None):
+    """The contact patch (`tireroad.contact.fused.contact_patch`, the road's query inside) and
+    `tire_step` in one compiled call: the step of a vehicle whose wheels share one contact
+    method, from the wheel states to the loads.
+
+    ``road``, ``method``: the records of `tireroad.roads.compiled.kernel_road` and
+    `tireroad.contact.fused.method_record`; the rest as `tire_step`.
+
+    Returns
+    -------
+    patch : tuple
+        (valid, point, normal, pen, in_contact, mu, height, forward, camber, on_road, clamped,
+        volume) as `contact_patch`; not ``valid`` (inputs the method refuses): nothing else
+        is, and the caller evaluates the method, which raises.
+    step : tuple
+        `tire_step`'s answer.
+    """
+    check = monitor is not None
+    state = monitor.kernel_state() if check else _NO_MONITOR
+    return _contact_tire_step_kernel(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel,
+                                     travel_rate, susp, fk, ik, transient, smoothing, starts, u, v, float(t),
+                                     float(dt), implicit, prev, valid, mob, drive, brake, steer, record, row, check,
+                                     *state)
+
+
+if jit.ENABLED:
+    from tireroad.contact.fused import contact_patch
+
+    @kernel
+    def _contact_tire_step_kernel(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel,
+                                  travel_rate, susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit,
+                                  prev, valid, mob, drive, brake, steer, record, row, check, stepped, lim, prev_f,
+                                  prev_d, runs, active, new, values):
+        patch = contact_patch(road, method, centers, spin_axes)
+        ok, point, normal, pen, in_contact, mu, height, fwd, cam, on_road, clamped, volume = patch
+        if not ok:
+            return patch, (np.int64(-2), np.int64(-1), np.int64(-1), 0.0, np.zeros((0, 3, 3)),
+                           np.zeros((2, 0, 3)), np.zeros((10, 0)), np.zeros(0, np.bool_), False)
+        step = _tire_step_kernel(spin_axes, normal, point, centers, velocities, carrier_rates, in_contact,
+                                 on_road, pen, mu, omega, travel, travel_rate, susp, fk, ik, transient, smoothing,
+                                 starts, u, v, t, dt, implicit, prev, valid, mob, drive, brake, steer, record,
+                                 row, check, clamped, True, stepped, lim, prev_f, prev_d, runs, active, new, values)
+        return patch, step

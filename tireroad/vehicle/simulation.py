@@ -43,14 +43,17 @@ import numpy as np
 
 from tireroad.formats.channels import ChannelWriter
 from tireroad.contact import make_contact
+from tireroad.contact.fused import fused_patch, method_record
+from tireroad.roads.compiled import kernel_road
 from tireroad.vehicle.driver import Controls, Driver, DriverInput, Maneuver, Powertrain, ackermann_angles, make_maneuver
 from tireroad.errors import SimulationError
 from tireroad.tire.fiala import Fiala, TransientState, non_finite_input_error
 from tireroad.vehicle.monitor import Monitor
 from tireroad.vehicle.multibody import ChassisState, MultibodyVehicle
 from tireroad.tire.properties import TirePlausibilityWarning, damping_message
-from tireroad.vehicle.kernels import (contact_kinematics, cross, dot, spin_torques, suspension_forces,  # noqa: F401
-                                      tire_loads_to_world, tire_step, unit, wheel_centre_loads, wheel_channels)
+from tireroad.vehicle.kernels import (contact_kinematics, contact_tire_step, cross, dot, spin_torques,  # noqa: F401
+                                      suspension_forces, tire_loads_to_world, tire_step, unit, wheel_centre_loads,
+                                      wheel_channels)
 from tireroad.formats.channels import CORNERS, WHEEL_LOAD_UNITS, WHEEL_LOADS
 from tireroad.vehicle.model import Vehicle
 
@@ -70,6 +73,7 @@ class TireGroup:
     fiala: Fiala
     contact: object
     state: object
+    record: object = None       # the contact method's record for `fused_patch`, or None
 
 
 @dataclass
@@ -560,6 +564,7 @@ class Simulation:
         self.start = tuple(float(v) for v in start)
         self.path = path
         self.initial_pose()          # a start off the road: refused before any client or file exists
+        self._road_record = kernel_road(road)
         self.groups = self._tire_groups(contact, contact_options or {})
         steady = any(not g.fiala.tire.transient for g in self.groups)
         self._implicit = (ImplicitSlip(*chassis_mobility(vehicle), vehicle.corner_axle("wheel_spin_inertia"))
@@ -624,8 +629,9 @@ class Simulation:
         for path, idx in groups.items():
             tire = tires[idx[0]]
             fiala = Fiala(tire)
-            out.append(TireGroup(np.array(idx), fiala, make_contact(contact, tire, **options),
-                                 fiala.new_state(len(idx))))
+            method = make_contact(contact, tire, **options)
+            record = method_record(method) if self._road_record is not None else None
+            out.append(TireGroup(np.array(idx), fiala, method, fiala.new_state(len(idx)), record))
         return out
 
     def _setup_suspension(self) -> None:
@@ -696,6 +702,10 @@ class Simulation:
         wheel channels of the step's row and with ``check`` runs the plausibility monitor's
         checks (reported by `_monitor`). Else the separate functions below.
         """
+        if self._fused is not None and len(self.groups) == 1 and self.groups[0].record is not None:
+            loads = self._contact_tire_loads(ws, drive, brake, row, check)
+            if loads is not None:
+                return loads
         point, normal, pen, mu, in_contact, on_road, clamped = self._patches(ws)
         if self._fused is not None:
             return self._fused_loads(ws, point, normal, pen, mu, in_contact, on_road, clamped, drive, brake, row,
@@ -716,6 +726,34 @@ class Simulation:
             f.starts, f.u, f.v, self.tire_time, self.dt, implicit, h.memory if valid else f.prev, valid,
             f.mobility, drive, brake, ws.steer, record, row if record else f.row,
             self.monitor if check else None, clamped)
+        return self._step_loads(which, index, value, basis, world, sca, touching, fresh, point, normal, mu,
+                                on_road, clamped, ws, implicit, check)
+
+    def _contact_tire_loads(self, ws, drive, brake, row, check):
+        """`_fused_loads` with the contact in the same compiled call (`contact_tire_step`), or
+        None where the contact method refuses the inputs (the caller's path then raises)."""
+        f, h = self._fused, self._implicit
+        implicit = h is not None and drive is not None
+        valid = implicit and h.memory is not None
+        if drive is None:
+            drive = brake = f.zeros
+        record = row is not None
+        patch, step = contact_tire_step(
+            self._road_record, self.groups[0].record, ws.centers, ws.spin_axes, ws.velocities, ws.carrier_rates,
+            ws.omega, ws.travel, ws.travel_rate, f.suspension, f.fk, f.ik, f.transient, f.smoothing, f.starts,
+            f.u, f.v, self.tire_time, self.dt, implicit, h.memory if valid else f.prev, valid, f.mobility, drive,
+            brake, ws.steer, record, row if record else f.row, self.monitor if check else None)
+        ok, point, normal, _, _, mu, _, _, _, on_road, clamped, _ = patch
+        if not ok:
+            return None
+        which, index, group, value, basis, world, sca, touching, fresh = step
+        return self._step_loads(which, index, value, basis, world, sca, touching, fresh, point, normal, mu,
+                                on_road, clamped, ws, implicit, check)
+
+    def _step_loads(self, which, index, value, basis, world, sca, touching, fresh, point, normal, mu, on_road,
+                    clamped, ws, implicit, check) -> StepLoads:
+        """`StepLoads` of a compiled step's answer (its non-finite Fiala input raised)."""
+        h = self._implicit
         self._fresh = fresh if check else None
         if which >= 0:
             raise non_finite_input_error(which, index, value)
@@ -731,7 +769,7 @@ class Simulation:
         in_contact, on_road, clamped (None when the method does not say)."""
         if len(self.groups) == 1:
             g = self.groups[0]
-            patch = g.contact.evaluate(self.road, ws.centers, ws.spin_axes)
+            patch = self._evaluate(g, ws.centers, ws.spin_axes)
             return (patch.point, patch.normal, patch.penetration, patch.mu, patch.in_contact, patch.on_road,
                     getattr(patch, "clamped", None))
         n4 = len(ws.centers)
@@ -741,11 +779,20 @@ class Simulation:
         clamped = np.zeros(n4, bool)
         for g in self.groups:
             i = g.index
-            patch = g.contact.evaluate(self.road, ws.centers[i], ws.spin_axes[i])
+            patch = self._evaluate(g, ws.centers[i], ws.spin_axes[i])
             point[i], normal[i], pen[i], mu[i] = patch.point, patch.normal, patch.penetration, patch.mu
             in_contact[i], on_road[i] = patch.in_contact, patch.on_road
             clamped[i] = getattr(patch, "clamped", False)
         return point, normal, pen, mu, in_contact, on_road, clamped
+
+    def _evaluate(self, g: TireGroup, centers, spin_axes):
+        """The group's contact patch: in one compiled call with the road's query inside where the
+        road and method have records (`tireroad.contact.fused`), else by the method."""
+        if g.record is not None:
+            patch = fused_patch(self._road_record, g.record, centers, spin_axes)
+            if patch is not None:
+                return patch
+        return g.contact.evaluate(self.road, centers, spin_axes)
 
     def _separate_loads(self, ws, point, normal, pen, mu, touching, on_road, clamped, drive, brake) -> StepLoads:
         """`tire_loads` by the separate functions (numpy or compiled each): the reference of

@@ -1,0 +1,121 @@
+"""The contact evaluation in one compiled call (`tireroad.contact.fused`, the road's query
+inside, `tireroad.roads.compiled`) against each method's own compiled path.
+
+Both run the same kernels on the same arrays, so the patches must be equal to the bit, on
+every road type that has a record: rough 1 cm grids with NaN holes and ragged NaN edges,
+an OpenCRG road on a curved reference line, meshes, 2D roads (rotated and offset), with
+random poses (yaw, camber, overlap 0..60 mm, wheels half off the road).
+"""
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tireroad as tr
+from tireroad import jit
+from tireroad.errors import ContactError
+from tireroad.contact.fused import fused_patch, method_record
+from tireroad.roads import load_road, rough
+from tireroad.roads.compiled import kernel_road
+from tireroad.roads.mesh import MeshRoad
+from tireroad.roads.rdf2d import Flat, Road2D
+
+ROOT = Path(__file__).resolve().parents[1]
+METHODS = ("one_point", "equivalent_volume", "enveloping")
+FIELDS = ("point", "normal", "penetration", "in_contact", "mu", "on_road", "effective_height", "forward_slope",
+          "camber_slope", "volume", "clamped")
+
+pytestmark = pytest.mark.skipif(not jit.ENABLED, reason="the fused path is compiled only (TIREROAD_JIT=0)")
+
+
+@pytest.fixture(scope="module")
+def tire():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return tr.load_tire(ROOT / "vehicles/tires/passenger_235_45r17.tir")
+
+
+@pytest.fixture(scope="module")
+def roads(tmp_path_factory):
+    setts = rough.cobblestone(length=3.0, width=2.0, seed=7, edge_nan=0.08, hole_fraction=0.02)
+    crg = rough.write_crg(tmp_path_factory.mktemp("fused") / "setts.crg", setts, curvature=0.05)
+    return {"cobblestone grid, NaN holes and edges": rough.as_grid_road(setts),
+            "cobblestone CRG, curved": load_road(crg),
+            "cobblestone mesh, curved": MeshRoad(*rough.surface_mesh(setts, curvature=0.05)),
+            "ISO 8608 class E grid": rough.as_grid_road(rough.iso8608("E", length=3.0, width=2.0, seed=3)),
+            "flat 2D road": load_road(ROOT / "roads/flat.rdf"),
+            "flat 2D road, turned and lifted": Road2D(Flat(), offset=0.05, rotation=0.3, mu_road=0.9)}
+
+
+def poses(road, n, seed):
+    """Centres (n, 3) and spin axes of wheels over the road and past its edges, 0..60 mm deep."""
+    rng = np.random.default_rng(seed)
+    x0, x1, y0, y1 = road.bounds
+    x0, x1, y0, y1 = (max(v, -5.0) if i % 2 == 0 else min(v, 5.0) for i, v in enumerate((x0, x1, y0, y1)))
+    x = rng.uniform(x0 - 0.2, x1 + 0.2, n)
+    y = rng.uniform(y0 - 0.2, y1 + 0.2, n)
+    q = road.query(x, y)
+    ground = np.where(q.inside, q.z, 0.0)
+    r0 = 0.3
+    z = ground + r0 - rng.uniform(0.0, 0.06, n)
+    yaw, camber = rng.uniform(-np.pi, np.pi, n), np.radians(rng.uniform(-5, 5, n))
+    axes = np.column_stack([-np.sin(yaw) * np.cos(camber), np.cos(yaw) * np.cos(camber), np.sin(camber)])
+    return np.column_stack([x, y, z]), axes
+
+
+def test_every_road_of_the_test_has_a_record(roads):
+    for name, road in roads.items():
+        assert kernel_road(road) is not None, name
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_the_fused_patch_is_the_methods_patch_to_the_bit(roads, tire, method):
+    m = tr.make_contact(method, tire)
+    record = method_record(m)
+    assert record is not None
+    touching = 0
+    for name, road in roads.items():
+        rec = kernel_road(road)
+        c, s = poses(road, 200, seed=len(name))
+        for k in range(0, len(c), 4):            # four wheels a call, as a step
+            got = fused_patch(rec, record, c[k:k + 4], s[k:k + 4])
+            ref = m.evaluate(road, c[k:k + 4], s[k:k + 4])
+            for f in FIELDS:
+                np.testing.assert_array_equal(getattr(got, f), getattr(ref, f), err_msg=f"{name}: {f}")
+            touching += int(ref.in_contact.sum())
+    assert touching > 300            # the poses are not all in the air
+
+
+def test_the_crg_search_history_is_the_roads_own(roads, tire):
+    """OpenCRG's x-y to u-v search starts from its history: the fused call updates the road's
+    own, so fused and Python queries can alternate and agree."""
+    road = roads["cobblestone CRG, curved"]
+    m = tr.make_contact("one_point", tire)
+    rec, record = kernel_road(road), method_record(m)
+    c, s = poses(road, 40, seed=11)
+    for k in range(0, 40, 4):
+        a = fused_patch(rec, record, c[k:k + 4], s[k:k + 4])
+        b = m.evaluate(road, c[k:k + 4], s[k:k + 4])
+        np.testing.assert_array_equal(a.penetration, b.penetration)
+    assert rec.hist_state is road.tables.hist_state
+
+
+def test_inputs_the_method_refuses_fall_back_to_its_error(roads, tire):
+    m = tr.make_contact("enveloping", tire)
+    rec, record = kernel_road(roads["flat 2D road"]), method_record(m)
+    c = np.array([[0.0, 0.0, 0.28], [np.nan, 0.0, 0.28]])
+    s = np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    assert fused_patch(rec, record, c, s) is None
+    with pytest.raises(ContactError):
+        m.evaluate(roads["flat 2D road"], c, s)
+    s0 = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
+    assert fused_patch(rec, record, np.array([[0.0, 0.0, 0.28], [1.0, 0.0, 0.28]]), s0) is None
+
+
+def test_roads_and_methods_without_a_record_say_so(tmp_path, tire):
+    """A spline road, a one-point follower with more than one plane iteration: None (the
+    Python path runs)."""
+    assert kernel_road(load_road(ROOT / "roads/spline_s_curve.rdf")) is None
+    assert method_record(tr.make_contact("one_point", tire, iterations=2)) is None
