@@ -80,8 +80,8 @@ def test_the_fused_patch_is_the_methods_patch_to_the_bit(roads, tire, method):
         rec = kernel_road(road)
         c, s = poses(road, 200, seed=len(name))
         for k in range(0, len(c), 4):            # four wheels a call, as a step
-            got = fused_patch(rec, record, c[k:k + 4], s[k:k + 4])
-            ref = m.evaluate(road, c[k:k + 4], s[k:k + 4])
+            got = m.evaluate(road, c[k:k + 4], s[k:k + 4])            # fused: the road has a record
+            ref = m._evaluate_compiled(road, c[k:k + 4], s[k:k + 4])  # the staged kernels
             for f in FIELDS:
                 np.testing.assert_array_equal(getattr(got, f), getattr(ref, f), err_msg=f"{name}: {f}")
             touching += int(ref.in_contact.sum())
@@ -97,7 +97,7 @@ def test_the_crg_search_history_is_the_roads_own(roads, tire):
     c, s = poses(road, 40, seed=11)
     for k in range(0, 40, 4):
         a = fused_patch(rec, record, c[k:k + 4], s[k:k + 4])
-        b = m.evaluate(road, c[k:k + 4], s[k:k + 4])
+        b = m._evaluate_compiled(road, c[k:k + 4], s[k:k + 4])
         np.testing.assert_array_equal(a.penetration, b.penetration)
     assert rec.hist_state is road.tables.hist_state
 

@@ -21,6 +21,7 @@ from tireroad.roads.mesh import MeshRoad
 from tireroad.roads.rdf2d import Road2D
 from tireroad.vehicle.driver import make_maneuver
 from tireroad.vehicle.model import load_vehicle
+from tireroad.contact import fused
 from tireroad.vehicle import simulation
 from tireroad.vehicle.simulation import Simulation
 
@@ -78,7 +79,8 @@ def run(car, road, start, method, mode, monkeypatch, maneuver=None):
             m.setattr(jit, "ENABLED", False)
         if mode == "separate":
             m.setattr(geometry, "staged_stencil", lambda *a, **k: None)
-            m.setattr(simulation, "kernel_road", lambda road: None)      # no fused contact either
+            m.setattr(simulation, "record_of", lambda road: None)      # no fused contact either
+            m.setattr(fused, "record_of", lambda road: None)
         sim = Simulation(car, road, maneuver or make_maneuver("constant", 36.0), contact=method,
                          settle_time=SETTLE, start=start)
         try:

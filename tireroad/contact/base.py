@@ -70,7 +70,9 @@ def no_contact(n: int) -> ContactPatch:
 class ContactMethod:
     """Base of the contact methods: `evaluate` runs the compiled kernels when numba is on
     (`tireroad.jit.ENABLED`) and the method can use them, else the numpy code they are
-    tested against. Subclasses provide ``_evaluate_compiled`` and ``_evaluate_numpy``."""
+    tested against. Compiled, it is one call with the road's queries inside where the road
+    has a record (`tireroad.contact.fused`), else the staged kernels with Python road
+    queries between them. Subclasses provide ``_evaluate_compiled`` and ``_evaluate_numpy``."""
 
     def compiled(self) -> bool:
         """True if this method's settings have a compiled path."""
@@ -81,7 +83,10 @@ class ContactMethod:
         from tireroad import jit
 
         if jit.ENABLED and self.compiled():
-            return self._evaluate_compiled(road, centers, spin_axes)
+            from tireroad.contact.fused import fused_evaluate
+
+            patch = fused_evaluate(self, road, centers, spin_axes)
+            return self._evaluate_compiled(road, centers, spin_axes) if patch is None else patch
         return self._evaluate_numpy(road, centers, spin_axes)
 
 

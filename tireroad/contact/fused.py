@@ -10,7 +10,8 @@ The method comes in as a record of its constants (`method_record`: a namedtuple 
 class names the method; `contact_patch` picks the method's stages by it at compile time),
 the road as its record (`tireroad.roads.compiled.kernel_road`). `fused_patch` is the
 Python face: a `ContactPatch`, or None where the inputs need the checks of the method's
-own path (non-finite centres, zero spin axes: its error names the wheel).
+own path (non-finite centres, zero spin axes: its error names the wheel); `fused_evaluate`
+is what `ContactMethod.evaluate` calls first.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from tireroad import jit
 from tireroad.contact import geometry as g
 from tireroad.contact import kernels as K
 from tireroad.contact.base import ContactPatch
-from tireroad.roads.compiled import road_query
+from tireroad.roads.compiled import record_of, road_query
 
 # the stencil of the patch plane (`geometry.stencil_args` and the lattice offset) leads each record
 _STENCIL = "dx rx kx dw rw kw offset r0 width passes bridge ridge"
@@ -63,6 +64,21 @@ def method_record(method):
                                 m.lanes, m.r_lane, m.u_lattice, m.reach, m.a_e, m.b_e, m.c_e, m.l_s, m.lane_width,
                                 *m.table, 1e-6, m.allowance)
     return None
+
+
+def fused_evaluate(method, road, centers, spin_axes) -> ContactPatch | None:
+    """``method.evaluate(road, ...)`` in one compiled call where the road and the method have
+    records (kept on each: `tireroad.roads.compiled.record_of`, ``method._record``), else
+    None."""
+    road_record = record_of(road)
+    if road_record is None:
+        return None
+    record = getattr(method, "_record", False)
+    if record is False:
+        record = method._record = method_record(method)
+    if record is None:
+        return None
+    return fused_patch(road_record, record, centers, spin_axes)
 
 
 def fused_patch(road_record, record, centers, spin_axes) -> ContactPatch | None:

@@ -17,8 +17,9 @@ Roads without a record (`kernel_road` returns None) keep the Python path: spline
 grids with spline interpolation, meshes on the embree backend, OpenCRG roads evaluated
 by pycrg, 2D profiles without a compiled form, any road type of a user's own. The records
 hold the road's arrays, not copies: the OpenCRG search history they carry is the road's
-own (a record made for a run follows the road's state through it). A road changed after
-its record was made (new arrays) needs a new record.
+own (a record made for a run follows the road's state through it). `record_of` keeps a
+road's record on the road; a road given new arrays after that needs ``road._kernel_record
+= None``.
 """
 
 from __future__ import annotations
@@ -71,6 +72,22 @@ def kernel_road(road):
         return Road2DRecord(float(c), float(s), float(road.offset), float(road.mu_road), int(kind),
                             np.ascontiguousarray(params, dtype=float))
     return None
+
+
+_NONE = object()
+
+
+def record_of(road):
+    """`kernel_road` of ``road``, made once and kept on the road (``_kernel_record``)."""
+    rec = getattr(road, "_kernel_record", None)
+    if rec is None:
+        rec = kernel_road(road)
+        try:
+            road._kernel_record = _NONE if rec is None else rec
+        except AttributeError:           # a road that takes no attributes: made each time
+            pass
+        return rec
+    return None if rec is _NONE else rec
 
 
 def road_query(road, x, y):

@@ -43,8 +43,8 @@ import numpy as np
 
 from tireroad.formats.channels import ChannelWriter
 from tireroad.contact import make_contact
-from tireroad.contact.fused import fused_patch, method_record
-from tireroad.roads.compiled import kernel_road
+from tireroad.contact.fused import method_record
+from tireroad.roads.compiled import record_of
 from tireroad.vehicle.driver import Controls, Driver, DriverInput, Maneuver, Powertrain, ackermann_angles, make_maneuver
 from tireroad.errors import SimulationError
 from tireroad.tire.fiala import Fiala, TransientState, non_finite_input_error
@@ -73,7 +73,7 @@ class TireGroup:
     fiala: Fiala
     contact: object
     state: object
-    record: object = None       # the contact method's record for `fused_patch`, or None
+    record: object = None       # the contact method's record (`tireroad.contact.fused`), or None
 
 
 @dataclass
@@ -564,7 +564,7 @@ class Simulation:
         self.start = tuple(float(v) for v in start)
         self.path = path
         self.initial_pose()          # a start off the road: refused before any client or file exists
-        self._road_record = kernel_road(road)
+        self._road_record = record_of(road)
         self.groups = self._tire_groups(contact, contact_options or {})
         steady = any(not g.fiala.tire.transient for g in self.groups)
         self._implicit = (ImplicitSlip(*chassis_mobility(vehicle), vehicle.corner_axle("wheel_spin_inertia"))
@@ -769,7 +769,7 @@ class Simulation:
         in_contact, on_road, clamped (None when the method does not say)."""
         if len(self.groups) == 1:
             g = self.groups[0]
-            patch = self._evaluate(g, ws.centers, ws.spin_axes)
+            patch = g.contact.evaluate(self.road, ws.centers, ws.spin_axes)
             return (patch.point, patch.normal, patch.penetration, patch.mu, patch.in_contact, patch.on_road,
                     getattr(patch, "clamped", None))
         n4 = len(ws.centers)
@@ -779,20 +779,11 @@ class Simulation:
         clamped = np.zeros(n4, bool)
         for g in self.groups:
             i = g.index
-            patch = self._evaluate(g, ws.centers[i], ws.spin_axes[i])
+            patch = g.contact.evaluate(self.road, ws.centers[i], ws.spin_axes[i])
             point[i], normal[i], pen[i], mu[i] = patch.point, patch.normal, patch.penetration, patch.mu
             in_contact[i], on_road[i] = patch.in_contact, patch.on_road
             clamped[i] = getattr(patch, "clamped", False)
         return point, normal, pen, mu, in_contact, on_road, clamped
-
-    def _evaluate(self, g: TireGroup, centers, spin_axes):
-        """The group's contact patch: in one compiled call with the road's query inside where the
-        road and method have records (`tireroad.contact.fused`), else by the method."""
-        if g.record is not None:
-            patch = fused_patch(self._road_record, g.record, centers, spin_axes)
-            if patch is not None:
-                return patch
-        return g.contact.evaluate(self.road, centers, spin_axes)
 
     def _separate_loads(self, ws, point, normal, pen, mu, touching, on_road, clamped, drive, brake) -> StepLoads:
         """`tire_loads` by the separate functions (numpy or compiled each): the reference of
