@@ -46,6 +46,8 @@ import numpy as np
 from tireroad import jit
 from tireroad.formats import units as U
 from tireroad.formats.propfile import Block
+from tireroad.roads import profile_kernel as PK
+from tireroad.roads.profile_kernel import profile_values_kernel
 from tireroad.roads.base import Road, RoadQuery, normals_from_gradient
 
 # A direction at or past this is an obstacle parallel to the road x axis: no 2D profile.
@@ -103,6 +105,11 @@ class Profile:
         """The profile's parameters in SI, for `describe`."""
         return {}
 
+    def kernel_params(self) -> tuple[int, np.ndarray] | None:
+        """Kind and float64 parameters for `profile_kernel.profile_values_kernel` (layouts in
+        that module's doc), or None: this profile has no compiled form (use `evaluate`)."""
+        return None
+
 
 @dataclass
 class Flat(Profile):
@@ -117,6 +124,9 @@ class Flat(Profile):
     @classmethod
     def read(cls, block: Block | None) -> "Flat":
         return cls()
+
+    def kernel_params(self):
+        return PK.FLAT, np.zeros(0)
 
 
 @dataclass
@@ -191,6 +201,10 @@ class Plank(Profile):
         mu_factor = positive(block, key, None, 1.0, allow_zero=True)
         return cls(height, start, length, edge, rounded, _direction(block), mu_factor)
 
+    def kernel_params(self):
+        return PK.PLANK, np.array([self.height, self.start, self.length, self.edge,
+                                   float(self.rounded), self.tan_dir, self.mu_factor])
+
     def parameters(self):
         return {"height_m": self.height, "start_m": self.start, "length_m": self.length,
                 "edge_m": self.edge, "edge": "rounded" if self.rounded else "bevel",
@@ -222,6 +236,9 @@ class PotHole(Profile):
     def read(cls, block: Block) -> "PotHole":
         return cls(block.number("DEPTH", U.LENGTH), block.number("START", U.LENGTH),
                    positive(block, "LENGTH", U.LENGTH), _direction(block))
+
+    def kernel_params(self):
+        return PK.POT_HOLE, np.array([self.depth, self.start, self.length, self.tan_dir])
 
     def parameters(self):
         return {"depth_m": self.depth, "start_m": self.start, "length_m": self.length,
@@ -255,6 +272,9 @@ class Ramp(Profile):
         return cls(block.number("HEIGHT", U.LENGTH), block.number("START", U.LENGTH),
                    positive(block, "SLOPE", None), _direction(block))
 
+    def kernel_params(self):
+        return PK.RAMP, np.array([self.height, self.start, self.slope, self.tan_dir])
+
     def parameters(self):
         return {"height_m": self.height, "start_m": self.start, "slope": self.slope}
 
@@ -268,6 +288,9 @@ class Roof(Profile):
     length: float
     tan_dir: float = 0.0
     name = "ROOF"
+
+    def kernel_params(self):
+        return PK.ROOF, np.array([self.height, self.start, self.length, self.tan_dir])
 
     def evaluate(self, xr, yr):
         u = xr + yr * self.tan_dir - self.start
@@ -301,6 +324,10 @@ class Sine(Profile):
     length: float = math.inf
     tan_dir: float = 0.0
     name = "SINE"
+
+    def kernel_params(self):
+        return PK.SINE, np.array([self.amplitude, self.wave_length, self.start, self.length,
+                                  self.tan_dir])
 
     def evaluate(self, xr, yr):
         u = xr + yr * self.tan_dir - self.start
@@ -364,6 +391,11 @@ class SineSweep(Profile):
         frac = 1.0 - u / s_inf
         return -(s_inf / self.lam0) * np.log(frac), 1.0 / (self.lam0 * frac)
 
+    def kernel_params(self):
+        sweep = PK.SWEEP_LINEAR if self.sweep == "linear" else PK.SWEEP_CONSTANT_FACTOR
+        return PK.SINE_SWEEP, np.array([self.start, self.end, self.amp0, self.amp1, self.lam0,
+                                        self.lam1, sweep, self.tan_dir])
+
     def evaluate(self, xr, yr):
         ls = self.end - self.start
         u = xr + yr * self.tan_dir - self.start
@@ -416,19 +448,28 @@ class PolyLine(Profile):
     Across the road: z_left holds on the line yr = +TRACK_WIDTH/2 and z_right on
     yr = -TRACK_WIDTH/2, linearly interpolated in between and held constant beyond.
     TRACK_WIDTH (length) is our key; default 1.6 m. Before the first and after the
-    last x the end heights hold (np.interp's clamping).
+    last x the end heights hold (np.interp's clamping), unless ``flat_outside``
+    (not a file key; STOCHASTIC_UNEVEN's section): then the road is flat (z = 0)
+    before the first and after the last x.
     """
 
     x: np.ndarray
     z_left: np.ndarray
     z_right: np.ndarray
     track: float = DEFAULT_TRACK_WIDTH
+    flat_outside: bool = False
     name = "POLY_LINE"
     _slopes: np.ndarray = field(init=False, repr=False)
+    _kernel_params: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         dx = np.diff(self.x)
         self._slopes = np.column_stack([np.diff(self.z_left) / dx, np.diff(self.z_right) / dx])
+        self._kernel_params = np.concatenate([[self.track, float(self.flat_outside)],
+                                              self.x, self.z_left, self.z_right]).astype(float)
+
+    def kernel_params(self):
+        return PK.POLY_LINE, self._kernel_params
 
     def evaluate(self, xr, yr):
         zl = np.interp(xr, self.x, self.z_left)
@@ -441,8 +482,13 @@ class PolyLine(Profile):
         w = np.clip((yr + half) / self.track, 0.0, 1.0)     # 1 on the left track, 0 on the right
         between = np.abs(yr) < half
         z = w * zl + (1.0 - w) * zr
-        return ProfileValues(z, w * sl + (1.0 - w) * sr,
-                             np.where(between, (zl - zr) / self.track, 0.0), np.ones_like(xr))
+        v = ProfileValues(z, w * sl + (1.0 - w) * sr,
+                          np.where(between, (zl - zr) / self.track, 0.0), np.ones_like(xr))
+        if self.flat_outside:
+            off = (xr < self.x[0]) | (xr > self.x[-1])
+            v = ProfileValues(np.where(off, 0.0, v.z), np.where(off, 0.0, v.dz_dxr),
+                              np.where(off, 0.0, v.dz_dyr), v.mu_factor)
+        return v
 
     @classmethod
     def read(cls, block: Block) -> "PolyLine":
@@ -506,6 +552,10 @@ class Road2D(Road):
         y = np.asarray(y, dtype=float)
         c, s = math.cos(self.rotation), math.sin(self.rotation)
         if jit.ENABLED and x.ndim == 1 and x.shape == y.shape:
+            compiled = self.profile.kernel_params()
+            if compiled is not None:
+                return RoadQuery(*road_query_kernel(compiled[0], compiled[1], x, y, c, s,
+                                                    self.offset, self.mu_road))
             xr, yr, finite = road_frame_kernel(x, y, c, s)
             v = self.profile.evaluate(xr, yr)
             return RoadQuery(*road_answers_kernel(
@@ -561,3 +611,14 @@ def road_answers_kernel(z, dz_dxr, dz_dyr, mu_factor, finite, c, s, offset, mu_r
         length = math.sqrt(gx * gx + gy * gy + 1.0)     # as `normals_from_gradient`
         normal[i, 0], normal[i, 1], normal[i, 2] = -gx / length, -gy / length, 1.0 / length
     return zo, normal, mu, finite
+
+
+@jit.kernel
+def road_query_kernel(kind, params, x, y, c, s, offset, mu_road):
+    """`Road2D.query` of world points (N,) in one call: road frame, the profile of ``kind``
+    (`profile_kernel.profile_values_kernel`), then `road_answers_kernel`'s answers."""
+    xr, yr, finite = road_frame_kernel(x, y, c, s)
+    n = x.shape[0]
+    z, dz_dxr, dz_dyr, mu_factor = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    profile_values_kernel(kind, params, xr, yr, z, dz_dxr, dz_dyr, mu_factor)
+    return road_answers_kernel(z, dz_dxr, dz_dyr, mu_factor, finite, c, s, offset, mu_road)

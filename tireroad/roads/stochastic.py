@@ -129,7 +129,7 @@ class StochasticUneven(Profile):
             f = np.minimum(np.minimum(x, x[-1] - x) / self.fade, 1.0)
             ramp = 0.5 - 0.5 * np.cos(math.pi * f)
         self.x, self.left, self.right = self.start + x, left * ramp, right * ramp
-        self._poly = PolyLine(self.x, self.left, self.right, self.track)
+        self._poly = PolyLine(self.x, self.left, self.right, self.track, flat_outside=True)
 
     def seed_values(self) -> dict:
         """The values the derived seed is made of (SI)."""
@@ -149,12 +149,10 @@ class StochasticUneven(Profile):
             return np.where(inside, intensity_psd(self.intensity, self.waviness)(np.where(inside, n, 1.0)), 0.0)
 
     def evaluate(self, xr, yr) -> ProfileValues:
-        v = self._poly.evaluate(xr, yr)
-        off = (xr < self.x[0]) | (xr > self.x[-1])        # flat outside the section (FADE_LENGTH 0)
-        if np.any(off):
-            v = ProfileValues(np.where(off, 0.0, v.z), np.where(off, 0.0, v.dz_dxr),
-                              np.where(off, 0.0, v.dz_dyr), v.mu_factor)
-        return v
+        return self._poly.evaluate(xr, yr)        # flat outside the section (FADE_LENGTH 0)
+
+    def kernel_params(self):
+        return self._poly.kernel_params()
 
     @classmethod
     def read(cls, block: Block) -> "StochasticUneven":
