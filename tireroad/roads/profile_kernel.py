@@ -184,11 +184,9 @@ def _sine_sweep(p, xr, yr, z, dzx, dzy, muf):
 @jit.kernel
 def _segment(x, n, v):
     """Index j in 0 .. n-2 of the segment [x[j], x[j+1]) holding v (clamped at both ends)."""
-    lo, hi = 0, n - 1            # x[lo] <= v < x[hi] once v is inside
+    lo, hi = 0, n - 1            # x[lo] <= v (and v < x[hi] unless v is past the end)
     if not v >= x[lo]:
         return 0
-    if v >= x[hi]:
-        return n - 2
     while hi - lo > 1:
         mid = (lo + hi) // 2
         if x[mid] <= v:
@@ -200,13 +198,11 @@ def _segment(x, n, v):
 
 @jit.kernel
 def _interp(x, f, n, j, v):
-    """np.interp(v, x, f) on segment j (`_segment`): end values held outside, f[j] at a node."""
+    """np.interp(v, x, f) on segment j (`_segment`): end values held outside."""
     if v < x[0]:
         return f[0]
     if v >= x[n - 1]:
         return f[n - 1]
-    if v == x[j]:
-        return f[j]
     return (f[j + 1] - f[j]) / (x[j + 1] - x[j]) * (v - x[j]) + f[j]
 
 
