@@ -46,14 +46,19 @@ def roads(tmp_path_factory):
             "cobblestone mesh, curved": MeshRoad(*rough.surface_mesh(setts, curvature=0.05)),
             "ISO 8608 class E grid": rough.as_grid_road(rough.iso8608("E", length=3.0, width=2.0, seed=3)),
             "flat 2D road": load_road(ROOT / "roads/flat.rdf"),
-            "flat 2D road, turned and lifted": Road2D(Flat(), offset=0.05, rotation=0.3, mu_road=0.9)}
+            "flat 2D road, turned and lifted": Road2D(Flat(), offset=0.05, rotation=0.3, mu_road=0.9),
+            "2D plank (cleat)": load_road(ROOT / "roads/plank_cleat_10x50.rdf"),
+            "2D pothole": load_road(ROOT / "roads/pothole_2d.rdf"),
+            "2D stochastic uneven": load_road(ROOT / "roads/stochastic_uneven_class_d.rdf")}
 
 
 def poses(road, n, seed):
     """Centres (n, 3) and spin axes of wheels over the road and past its edges, 0..60 mm deep."""
     rng = np.random.default_rng(seed)
     x0, x1, y0, y1 = road.bounds
-    x0, x1, y0, y1 = (max(v, -5.0) if i % 2 == 0 else min(v, 5.0) for i, v in enumerate((x0, x1, y0, y1)))
+    if not np.isfinite([x0, x1, y0, y1]).all():         # a 2D road: around its obstacle
+        start = getattr(getattr(road, "profile", None), "start", 0.0)
+        x0, x1, y0, y1 = start - 1.0, start + 2.0, -2.0, 2.0
     x = rng.uniform(x0 - 0.2, x1 + 0.2, n)
     y = rng.uniform(y0 - 0.2, y1 + 0.2, n)
     q = road.query(x, y)

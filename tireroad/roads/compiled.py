@@ -5,8 +5,8 @@ A contact evaluation queries the road twice per step (`tireroad.contact.geometry
 about 10-15 µs on 4 wheels. Compiled callers (`tireroad.contact.fused`) instead take the
 road as a record (`kernel_road`) and call `road_query` inside their own loop: the same
 kernel as the road's ``query`` (`grid.bilinear_query_kernel`, `mesh.grid_query_kernel`,
-`crg_kernel.crg_query_kernel`, `rdf2d.road_frame_kernel` with the profile and
-`rdf2d.road_answers_kernel`), with the same arguments, so the answers are the same bits.
+`crg_kernel.crg_query_kernel`, `rdf2d.road_query_kernel`), with the same arguments, so the
+answers are the same bits.
 
 Each record is a namedtuple whose class names the road type: numba types a namedtuple by
 its class and fields, `road_query` picks the kernel from the class at compile time, and
@@ -24,6 +24,7 @@ road's record on the road; a road given new arrays after that needs ``road._kern
 
 from __future__ import annotations
 
+import math
 from collections import namedtuple
 
 import numpy as np
@@ -60,15 +61,11 @@ def kernel_road(road):
         return CrgRecord(DIFF_STEP * road.increments[0], DIFF_STEP * road.increments[1], t.z, t.v, t.line, t.par,
                          t.flags, t.hist_x, t.hist_y, t.hist_index, t.hist_state, t.vbin)
     if isinstance(road, Road2D):
-        from tireroad.roads.rdf2d import Flat
-        if hasattr(road.profile, "kernel_params"):
-            compiled = road.profile.kernel_params()
-        else:
-            compiled = (0, np.zeros(0)) if isinstance(road.profile, Flat) else None
+        compiled = road.profile.kernel_params()
         if compiled is None:
             return None
         kind, params = compiled
-        c, s = np.cos(road.rotation), np.sin(road.rotation)
+        c, s = math.cos(road.rotation), math.sin(road.rotation)     # as Road2D.query
         return Road2DRecord(float(c), float(s), float(road.offset), float(road.mu_road), int(kind),
                             np.ascontiguousarray(params, dtype=float))
     return None
@@ -104,8 +101,7 @@ if jit.ENABLED:
         from tireroad.roads.crg_kernel import crg_query_kernel
         from tireroad.roads.grid import bilinear_query_kernel
         from tireroad.roads.mesh import grid_query_kernel
-        from tireroad.roads.rdf2d import road_answers_kernel, road_frame_kernel
-        from tireroad.roads.profile_kernel import profile_values_kernel
+        from tireroad.roads.rdf2d import road_query_kernel
 
         kind = getattr(road, "instance_class", None)
         if kind is GridRecord:
@@ -126,10 +122,6 @@ if jit.ENABLED:
             return crg
         if kind is Road2DRecord:
             def road2d(road, x, y):
-                xr, yr, finite = road_frame_kernel(x, y, road.c, road.s)
-                n = xr.shape[0]
-                z, gx, gy, muf = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-                profile_values_kernel(road.kind, road.params, xr, yr, z, gx, gy, muf)
-                return road_answers_kernel(z, gx, gy, muf, finite, road.c, road.s, road.offset, road.mu_road)
+                return road_query_kernel(road.kind, road.params, x, y, road.c, road.s, road.offset, road.mu_road)
             return road2d
         return None
