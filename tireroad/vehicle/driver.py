@@ -401,15 +401,25 @@ class Powertrain:
         self.driven_mean = driven / driven.sum()
         self.brake_share = np.array([b.front_share / 2] * 2 + [(1.0 - b.front_share) / 2] * 2)
         self.max_drive, self.max_power, self.max_brake = d.max_torque, d.max_power, b.max_torque
+        self._driven_mean = self.driven_mean.tolist()
 
     def drive(self, torque: float, omega: np.ndarray) -> np.ndarray:
-        """Per-wheel drive torque (4,) N m from the total ``torque`` >= 0 and spins (4,) rad/s."""
+        """Per-wheel drive torque (4,) N m from the total ``torque`` >= 0 and spins (4,) rad/s
+        (the mean spin summed wheel by wheel, as `tireroad.vehicle.kernels.powertrain_torques`)."""
         torque = min(max(torque, 0.0), self.max_drive)
         if torque > 0.0:
-            w = float(np.abs(omega) @ self.driven_mean)
+            w = 0.0
+            for o, share in zip(omega.tolist(), self._driven_mean):
+                w += abs(o) * share
             if w > 1e-6:
                 torque = min(torque, self.max_power / w)
         return torque * self.drive_share
+
+    def kernel_constants(self) -> tuple[np.ndarray, np.ndarray]:
+        """(drive share, driven mean, brake share) (3, 4) and (max drive torque, max power, max
+        brake torque) (3,): what `tireroad.vehicle.kernels.powertrain_torques` takes."""
+        return (np.array([self.drive_share, self.driven_mean, self.brake_share], float),
+                np.array([self.max_drive, self.max_power, self.max_brake], float))
 
     def brake(self, torque: float) -> np.ndarray:
         """Per-wheel brake torque capacity (4,) N m from the total ``torque`` >= 0."""

@@ -606,15 +606,41 @@ _NO_MONITOR = (False, np.zeros((8, 4)), np.zeros((2, 4)), np.zeros((2, 4)), np.z
                np.zeros((6, 4), bool), np.zeros((6, 4), bool), np.zeros((6, 4)))
 
 
+@kernel
+def powertrain_torques(drive_total, brake_total, omega, shares, limits):
+    """`tireroad.vehicle.driver.Powertrain`'s drive and brake: per-wheel drive torques (4,) N m
+    from the total (>= 0, at most the maximum torque and, at the driven wheels' mean spin,
+    the maximum power) and brake torque capacities (4,) N m; ``shares``, ``limits`` as
+    `Powertrain.kernel_constants`."""
+    n = omega.shape[0]
+    torque = min(max(drive_total, 0.0), limits[0])
+    if torque > 0.0:
+        w = 0.0
+        for i in range(n):
+            w += abs(omega[i]) * shares[1, i]
+        if w > 1e-6:
+            torque = min(torque, limits[1] / w)
+    brake = min(max(brake_total, 0.0), limits[2])
+    drive_out, brake_out = np.empty(n), np.empty(n)
+    for i in range(n):
+        drive_out[i] = torque * shares[0, i]
+        brake_out[i] = brake * shares[2, i]
+    return drive_out, brake_out
+
+
 def contact_tire_step(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel, travel_rate,
-                      susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit, prev, valid, mob, drive,
-                      brake, steer, record, row, monitor=None):
-    """The contact patch (`tireroad.contact.fused.contact_patch`, the road's query inside) and
-    `tire_step` in one compiled call: the step of a vehicle whose wheels share one contact
-    method, from the wheel states to the loads.
+                      susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit, prev, valid, mob,
+                      drive_total, brake_total, shares, limits, steer, record, row, monitor=None):
+    """The powertrain (`powertrain_torques`), the contact patch
+    (`tireroad.contact.fused.contact_patch`, the road's query inside) and `tire_step` in one
+    compiled call: the step of a vehicle whose wheels share one contact method, from the
+    wheel states and the driver's total torques to the loads.
 
     ``road``, ``method``: the records of `tireroad.roads.compiled.kernel_road` and
-    `tireroad.contact.fused.method_record`; the rest as `tire_step`.
+    `tireroad.contact.fused.method_record`; ``drive_total``, ``brake_total`` (N m) and
+    ``shares``, ``limits`` (`Powertrain.kernel_constants`) for the per-wheel torques, which
+    `tire_step` takes when ``implicit`` (else zeros, as for a look at the state); the rest
+    as `tire_step`.
 
     Returns
     -------
@@ -624,13 +650,15 @@ def contact_tire_step(road, method, centers, spin_axes, velocities, carrier_rate
         is, and the caller evaluates the method, which raises.
     step : tuple
         `tire_step`'s answer.
+    torques : tuple
+        (drive, brake) (4,) N m of `powertrain_torques`.
     """
     check = monitor is not None
     state = monitor.kernel_state() if check else _NO_MONITOR
     return _contact_tire_step_kernel(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel,
                                      travel_rate, susp, fk, ik, transient, smoothing, starts, u, v, float(t),
-                                     float(dt), implicit, prev, valid, mob, drive, brake, steer, record, row, check,
-                                     *state)
+                                     float(dt), implicit, prev, valid, mob, float(drive_total), float(brake_total),
+                                     shares, limits, steer, record, row, check, *state)
 
 
 if jit.ENABLED:
@@ -639,15 +667,20 @@ if jit.ENABLED:
     @kernel
     def _contact_tire_step_kernel(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel,
                                   travel_rate, susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit,
-                                  prev, valid, mob, drive, brake, steer, record, row, check, stepped, lim, prev_f,
-                                  prev_d, runs, active, new, values):
+                                  prev, valid, mob, drive_total, brake_total, shares, limits, steer, record, row,
+                                  check, stepped, lim, prev_f, prev_d, runs, active, new, values):
+        drive, brake = powertrain_torques(drive_total, brake_total, omega, shares, limits)
         patch = contact_patch(road, method, centers, spin_axes)
         ok, point, normal, pen, in_contact, mu, height, fwd, cam, on_road, clamped, volume = patch
         if not ok:
             return patch, (np.int64(-2), np.int64(-1), np.int64(-1), 0.0, np.zeros((0, 3, 3)),
-                           np.zeros((2, 0, 3)), np.zeros((10, 0)), np.zeros(0, np.bool_), False)
+                           np.zeros((2, 0, 3)), np.zeros((10, 0)), np.zeros(0, np.bool_), False), (drive, brake)
+        tire_drive, tire_brake = drive, brake
+        if not implicit:                 # as `tire_step` is given for a look or transient tires
+            tire_drive, tire_brake = np.zeros(omega.shape[0]), np.zeros(omega.shape[0])
         step = _tire_step_kernel(spin_axes, normal, point, centers, velocities, carrier_rates, in_contact,
                                  on_road, pen, mu, omega, travel, travel_rate, susp, fk, ik, transient, smoothing,
-                                 starts, u, v, t, dt, implicit, prev, valid, mob, drive, brake, steer, record,
-                                 row, check, clamped, True, stepped, lim, prev_f, prev_d, runs, active, new, values)
-        return patch, step
+                                 starts, u, v, t, dt, implicit, prev, valid, mob, tire_drive, tire_brake, steer,
+                                 record, row, check, clamped, True, stepped, lim, prev_f, prev_d, runs, active, new,
+                                 values)
+        return patch, step, (drive, brake)

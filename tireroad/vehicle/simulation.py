@@ -575,6 +575,7 @@ class Simulation:
         self.driver = Driver(maneuver, vehicle, *self.start, path=path)
         self.warnings: list[str] = self._circle_warnings()
         self.powertrain = Powertrain(vehicle)
+        self._power = self.powertrain.kernel_constants()
         self.record_every = record_every
         names, units = channel_layout()
         self.writer = None if channels is False else ChannelWriter(names, units, path=channels,
@@ -702,8 +703,8 @@ class Simulation:
         wheel channels of the step's row and with ``check`` runs the plausibility monitor's
         checks (reported by `_monitor`). Else the separate functions below.
         """
-        if self._fused is not None and len(self.groups) == 1 and self.groups[0].record is not None:
-            loads = self._contact_tire_loads(ws, drive, brake, row, check)
+        if drive is None and self._one_call():
+            loads = self._contact_tire_loads(ws, 0.0, 0.0, False, row, check)[0]
             if loads is not None:
                 return loads
         point, normal, pen, mu, in_contact, on_road, clamped = self._patches(ws)
@@ -729,26 +730,31 @@ class Simulation:
         return self._step_loads(which, index, value, basis, world, sca, touching, fresh, point, normal, mu,
                                 on_road, clamped, ws, implicit, check)
 
-    def _contact_tire_loads(self, ws, drive, brake, row, check):
-        """`_fused_loads` with the contact in the same compiled call (`contact_tire_step`), or
-        None where the contact method refuses the inputs (the caller's path then raises)."""
+    def _one_call(self) -> bool:
+        """Whether a step is one compiled call (`contact_tire_step`): the compiled step, one
+        contact method for all wheels, and records of the road and the method."""
+        return self._fused is not None and len(self.groups) == 1 and self.groups[0].record is not None
+
+    def _contact_tire_loads(self, ws, drive_total, brake_total, implicit, row, check):
+        """The step's (`StepLoads`, drive torques (4,)) from the driver's total torques in one
+        compiled call (`contact_tire_step`); ``implicit`` (a step, not a look, with
+        steady-state tires): the slip forces implicit in the torques. (None, None) where the
+        contact method refuses the inputs (the caller's path then raises)."""
         f, h = self._fused, self._implicit
-        implicit = h is not None and drive is not None
         valid = implicit and h.memory is not None
-        if drive is None:
-            drive = brake = f.zeros
         record = row is not None
-        patch, step = contact_tire_step(
+        patch, step, (drive, _) = contact_tire_step(
             self._road_record, self.groups[0].record, ws.centers, ws.spin_axes, ws.velocities, ws.carrier_rates,
             ws.omega, ws.travel, ws.travel_rate, f.suspension, f.fk, f.ik, f.transient, f.smoothing, f.starts,
-            f.u, f.v, self.tire_time, self.dt, implicit, h.memory if valid else f.prev, valid, f.mobility, drive,
-            brake, ws.steer, record, row if record else f.row, self.monitor if check else None)
+            f.u, f.v, self.tire_time, self.dt, implicit, h.memory if valid else f.prev, valid, f.mobility,
+            drive_total, brake_total, *self._power, ws.steer, record, row if record else f.row,
+            self.monitor if check else None)
         ok, point, normal, _, _, mu, _, _, _, on_road, clamped, _ = patch
         if not ok:
-            return None
+            return None, None
         which, index, group, value, basis, world, sca, touching, fresh = step
         return self._step_loads(which, index, value, basis, world, sca, touching, fresh, point, normal, mu,
-                                on_road, clamped, ws, implicit, check)
+                                on_road, clamped, ws, implicit, check), drive
 
     def _step_loads(self, which, index, value, basis, world, sca, touching, fresh, point, normal, mu, on_road,
                     clamped, ws, implicit, check) -> StepLoads:
@@ -937,15 +943,21 @@ class Simulation:
         if controls is None:
             obs = DriverInput(self.t, pos[0], pos[1], yaw, speed_fwd)
             controls = self.driver.control(obs, self.dt)
-        drive = self.powertrain.drive(controls.drive_torque, ws.omega)
-        brake = self.powertrain.brake(controls.brake_torque)
         recording = record and self.writer is not None and self.steps % self.record_every == 0
         row = (self.writer.next_row()[CHASSIS_COLUMNS:].reshape(17, 4)
                if recording and self._fused is not None else None)
-        if self._implicit is None:
-            loads = self.tire_loads(ws, row=row, check=record)
-        else:
-            loads = self.tire_loads(ws, drive, brake, row=row, check=record)
+        loads = None
+        if self._one_call():
+            loads, drive = self._contact_tire_loads(ws, controls.drive_torque, controls.brake_torque,
+                                                    self._implicit is not None, row, record)
+            brake = None                  # the compiled step ran the monitor: `_monitor` reports only
+        if loads is None:
+            drive = self.powertrain.drive(controls.drive_torque, ws.omega)
+            brake = self.powertrain.brake(controls.brake_torque)
+            if self._implicit is None:
+                loads = self.tire_loads(ws, row=row, check=record)
+            else:
+                loads = self.tire_loads(ws, drive, brake, row=row, check=record)
         mb.apply_wheel_loads(loads.force, loads.point, loads.moment)
         if self._fused is None:
             self.suspension_force = suspension_forces(ws.travel, ws.travel_rate, *self._suspension)
