@@ -17,7 +17,12 @@ The floor's PyBullet calls per step are the loop's: getBasePositionAndOrientatio
 getBaseVelocity, getMatrixFromQuaternion, getJointStates (all joints at once), one
 getLinkState (forward kinematics, so that the world-frame forces get the current arms),
 4 applyExternalForce and 4 applyExternalTorque (one per wheel link: the API has no batched
-form), one setJointMotorControlArray (suspension forces and spin torques) and stepSimulation.
+form), one setJointMotorControlArray (suspension forces and spin torques) and stepSimulation;
+a row gives the time inside each of them (`pybullet_calls_us`), the rest of the floor is ours
+(state conversion, the wheel kinematics kernel, the suspension forces). The full loop adds
+one compiled call (`tireroad.vehicle.kernels.contact_tire_step`: powertrain, contact with the
+road's queries, Fiala, suspension, monitor) where the road and method have records, and the
+driver.
 """
 
 from __future__ import annotations
@@ -69,6 +74,59 @@ def bare_loop_rtf(vehicle, seconds: float) -> float:
     return seconds / cpu
 
 
+class _TimedPyBullet:
+    """The pybullet module with the time spent inside each of its calls summed in ``seconds``
+    (by name); constants pass through."""
+
+    def __init__(self, module):
+        self._module, self.seconds = module, {}
+
+    def __getattr__(self, name):
+        value = getattr(self._module, name)
+        if not callable(value):
+            return value
+        seconds = self.seconds
+
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return value(*args, **kwargs)
+            finally:
+                seconds[name] = seconds.get(name, 0.0) + time.perf_counter() - t0
+        return timed
+
+
+def pybullet_calls_us(vehicle, seconds: float) -> dict[str, float]:
+    """Wall us per step inside each PyBullet function the bare loop calls (`bare_loop_rtf`'s
+    loop, its PyBullet calls timed one by one): what is PyBullet's own in the floor."""
+    from tireroad.vehicle.multibody import MultibodyVehicle
+    from tireroad.vehicle.simulation import Simulation
+
+    mb = MultibodyVehicle(vehicle, dt=DT)
+    mb.reset([0.0, 0.0, 1.0])
+    loads = np.zeros((4, 3))
+    loads[:, 2] = vehicle.static_wheel_loads()
+    susp_model = Simulation.__new__(Simulation)
+    susp_model.vehicle = vehicle
+    Simulation._setup_suspension(susp_model)
+    timed = _TimedPyBullet(mb.p)
+    mb.p = timed
+    n = int(seconds / DT)
+    try:
+        for k in range(WARMUP_STEPS + n):
+            if k == WARMUP_STEPS:
+                timed.seconds.clear()
+            mb.chassis_state()
+            ws = mb.wheel_states()
+            mb.apply_wheel_loads(loads, ws.centers, np.zeros((4, 3)))
+            mb.apply_joint_efforts(-susp_model.suspension_forces(ws.travel, ws.travel_rate), np.zeros(4))
+            mb.step()
+    finally:
+        mb.p = timed._module
+        mb.close()
+    return {name: s / n * 1e6 for name, s in sorted(timed.seconds.items(), key=lambda kv: -kv[1])}
+
+
 def full_loop_rtf(vehicle, road, contact: str, seconds: float, start=(0.0, 0.0, 0.0),
                   channels=False) -> tuple[float, float]:
     """``start`` None: the road's default start."""
@@ -98,6 +156,11 @@ def run(quick: bool = False) -> list[dict]:
     floor = bare_loop_rtf(vehicle, seconds)
     rows = [{"case": "bare PyBullet loop, passenger car, no tire model", "value": floor, "unit": "x real time",
              "note": f"{1e3 / floor:.1f} us per 1 ms step (the floor)"}]
+    calls = pybullet_calls_us(vehicle, seconds)
+    inside = sum(calls.values())
+    rows.append({"case": "PyBullet's own calls in the floor", "value": inside, "unit": "us/step",
+                 "note": f"{inside * floor / 1e3:.0%} of the floor (wall time inside the calls); "
+                         + ", ".join(f"{name} {us:.1f}" for name, us in calls.items())})
     roads = [("flat 2D road", load_road(ROOT / "roads" / "flat.rdf"), (0.0, 0.0, 0.0))]
     roads.append(("mesh 200k triangles", MeshRoad(*terrain_mesh()), (10.0, 0.0, 0.0)))
     try:
@@ -114,7 +177,7 @@ def run(quick: bool = False) -> list[dict]:
                              "note": f"not available: {exc.name}"})
                 continue
             rows.append({"case": f"{method} on {label}", "value": rtf, "unit": "x real time",
-                         "note": f"{us:.0f} us/step"})
+                         "note": f"{us:.0f} us/step, {us - 1e3 / floor:.0f} us beyond the floor"})
             ratio = rtf / floor
             rows.append({"case": f"{method} on {label}, ratio to the floor", "value": ratio, "unit": "of floor",
                          "note": f"goal >= {GOALS[method]:.2f}: {'met' if ratio >= GOALS[method] else 'NOT met'}"})
