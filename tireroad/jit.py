@@ -12,11 +12,57 @@ numpy path it replaces (``tests/test_speed_kernels.py``).
 - Kernels are compiled lazily on first call and cached on disk (``cache=True``,
   in ``__pycache__`` beside the source): the first process pays the compile time
   (a few seconds for all kernels), later ones load them in milliseconds.
+- numba checks a cached kernel against its own source file only, not against the
+  kernels it calls: a kernel cached before a change to a callee in another module
+  (an upgrade, an edit) would run the old callee, silently. So the caches carry a
+  stamp of every module that holds compiled code (`source_stamp`), and on import all
+  of tireroad's cached kernels are dropped when it changed (`drop_stale_caches`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent
+STAMP_FILE = "tireroad_kernels.stamp"      # in the package's top __pycache__
+
+
+def source_stamp(root: Path = PACKAGE) -> str:
+    """A hash of the package's modules that hold compiled code (their text mentions
+    ``kernel`` or ``overload``), with their paths: any change to one changes it."""
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        text = path.read_bytes()
+        if b"kernel" in text or b"overload" in text:
+            h.update(path.relative_to(root).as_posix().encode() + b"\0" + text)
+    return h.hexdigest()[:20]
+
+
+def drop_stale_caches(root: Path = PACKAGE) -> int:
+    """Delete every cached kernel (``__pycache__/*.nbi``, ``*.nbc``) under ``root`` unless the
+    stamp written beside them is today's `source_stamp`; then write it. Returns the number
+    of files deleted. A read-only install is left as it is (numba then caches elsewhere)."""
+    stamp = source_stamp(root)
+    stamp_path = root / "__pycache__" / STAMP_FILE
+    try:
+        if stamp_path.read_text() == stamp:
+            return 0
+    except OSError:
+        pass
+    dropped = 0
+    try:
+        for pattern in ("*.nbi", "*.nbc"):
+            for path in root.rglob(f"__pycache__/{pattern}"):
+                path.unlink(missing_ok=True)
+                dropped += 1
+        stamp_path.parent.mkdir(exist_ok=True)
+        stamp_path.write_text(stamp)
+    except OSError:
+        pass
+    return dropped
+
 
 try:
     if os.environ.get("TIREROAD_JIT", "1") == "0":
@@ -24,6 +70,8 @@ try:
     import numba
 except ImportError:          # numba missing or disabled: the numpy paths run
     numba = None
+else:
+    drop_stale_caches()
 
 ENABLED = numba is not None
 
