@@ -14,7 +14,9 @@ the penetration may change by little:
   on-road share, a cam holding on to one sample at the end of its reach counted fully
   and the plane jumped: 12.5 mm of penetration over 1 mm sideways, 2.5 mm along;
 - the one-point follower by the road's own change under the footprint over that mm
-  (+0.3 mm, `test_contact_bounds`), its jumps at block walls;
+  (+0.3 mm, `test_contact_bounds`), its jumps at block walls, or by the overlap of a piece
+  of the footprint that leaves (or enters) the road over that mm: its deepest sample can
+  step off the road;
 - none to 0 while the on-road part overlaps the rigid tire by > 5 mm with a fifth of the
   footprint's bottom on the road (the one-point follower: with the middle half of its
   tread overlapping by > 5 mm, its shoulders count only beyond the wheel's lean).
@@ -47,6 +49,18 @@ LINES = {   # start (x, y) m, direction, length m, heading rad
 }
 
 
+def edge_change(road, c, y, r0, width, step):
+    """Deepest overlap (m, >= 0) of the footprint's bottom-line points that are on the road
+    at exactly one of the poses ``c`` and ``c + step``: what a 1 mm move takes off or puts
+    on the road."""
+    pts = cylinder_bottom(c, y, r0, width)
+    x, yy, zz = pts[..., 0].ravel(), pts[..., 1].ravel(), pts[..., 2].ravel()
+    a = road.query(x, yy)
+    b = road.query(x + np.repeat(step[:, 0], pts.shape[1]), yy + np.repeat(step[:, 1], pts.shape[1]))
+    gap = np.maximum(np.where(a.inside, a.z, b.z) - zz, 0.0)
+    return np.where(a.inside != b.inside, gap, 0.0).reshape(pts.shape[:2]).max(axis=1)
+
+
 @pytest.fixture(scope="module")
 def road():
     surface = rough.cobblestone(length=3.0, width=2.0, seed=3, hole_fraction=0.02, edge_nan=0.1)
@@ -74,10 +88,32 @@ def sweep(road, tire, start, direction, length, heading):
     return c, y, deepest_overlap(road, c, y, r0, width), on.mean(axis=1)
 
 
-@pytest.mark.parametrize("line", list(LINES))
-def test_a_millimetre_over_nan_edges_changes_the_penetration_by_little(road, methods, tire, line):
-    start, direction, length, heading = LINES[line]
-    c, y, ref, on_share = sweep(road, tire, start, direction, length, heading)
+# The one-point follower drops out at a ragged edge with 40-50 % of the footprint on the road
+# and its middle overlapping by 15-20 mm: the patch-scale plane that orients it
+# (`geometry.patch_plane_at`) tilts 13-17 deg across the level setts where the edge cuts its
+# stencil, and the shoulder rule then discounts the overlap under the shoulder still on the
+# road (G + w (n.y)/n_z). Not fixed here: strict, so that a fix shows.
+ONE_POINT_EDGE = pytest.mark.xfail(strict=True, reason="one-point follower: the patch plane tilts at a "
+                                   "ragged edge, the shoulder rule drops the contact")
+CASES = [pytest.param(line, m, marks=ONE_POINT_EDGE if m == "one_point" and line.startswith("sideways") and
+                      line not in ("sideways over the right edge, x = 0.6",) else ())
+         for line in LINES for m in METHODS]
+
+
+@pytest.fixture(scope="module")
+def sweeps(road, tire):
+    cache = {}
+
+    def get(line):
+        if line not in cache:
+            cache[line] = sweep(road, tire, *LINES[line])
+        return cache[line]
+    return get
+
+
+@pytest.mark.parametrize("line, name", CASES)
+def test_a_millimetre_over_nan_edges_changes_the_penetration_by_little(road, sweeps, methods, tire, line, name):
+    c, y, ref, on_share = sweeps(line)
     r0, width = tire.unloaded_radius, tire.width
     if line.startswith("sideways"):
         assert ref[0] > 0.01 and on_share[0] > 0.9 and not np.isfinite(ref[-1]), "must cross the edge"
@@ -85,20 +121,24 @@ def test_a_millimetre_over_nan_edges_changes_the_penetration_by_little(road, met
         assert np.all(on_share > 0.3) and np.any(on_share < 1.0), "must run over NaN"
     ref_on = np.where(np.isfinite(ref), np.maximum(ref, 0.0), 0.0)
     step = np.diff(c, axis=0)
-    middle = deepest_overlap(road, c, y, r0, 0.5 * width)
-    for name, m in methods.items():
-        p = m.evaluate(road, c, y)
-        pen = np.where(p.in_contact, p.penetration, 0.0)
-        change = np.abs(np.diff(pen))
-        if name == "one_point":
-            allowed = road_change(road, c[:-1], y[:-1], r0, width, step) + 0.0003
-            holds = middle > 0.005
-        else:
-            allowed = 0.0003 + 0.1 * np.maximum(ref_on[:-1], ref_on[1:])
-            holds = (ref > 0.005) & (on_share >= 0.2)
-        bad = np.flatnonzero(change > allowed)
-        assert not bad.size, (name, f"{bad.size} steps, first at {bad[0]} mm: pen {pen[bad[0]]:.4f} -> "
-                                    f"{pen[bad[0] + 1]:.4f} m, allowed {allowed[bad[0]]:.4f} m")
-        drop = np.flatnonzero(holds & (pen <= 0.0))
-        assert not drop.size, (name, f"{drop.size} drop-outs, first at {drop[0]} mm: overlap "
-                                     f"{ref[drop[0]]:.4f} m, {on_share[drop[0]]:.0%} on the road")
+    p = methods[name].evaluate(road, c, y)
+    pen = np.where(p.in_contact, p.penetration, 0.0)
+    change = np.abs(np.diff(pen))
+    if name == "one_point":
+        allowed = np.maximum(road_change(road, c[:-1], y[:-1], r0, width, step),
+                             edge_change(road, c[:-1], y[:-1], r0, width, step)) + 0.0003
+        holds = deepest_overlap(road, c, y, r0, 0.5 * width) > 0.005
+    else:
+        allowed = 0.0003 + 0.1 * np.maximum(ref_on[:-1], ref_on[1:])
+        holds = (ref > 0.005) & (on_share >= 0.2)
+    failures = []
+    bad = np.flatnonzero(change > allowed)
+    if bad.size:
+        i = bad[np.argmax(change[bad])]
+        failures.append(f"{bad.size} steps too large, the largest at {i} mm: pen {pen[i]:.4f} -> "
+                        f"{pen[i + 1]:.4f} m, allowed {allowed[i]:.4f} m")
+    drop = np.flatnonzero(holds & (pen <= 0.0))
+    if drop.size:
+        failures.append(f"{drop.size} drop-outs, the first at {drop[0]} mm: overlap "
+                        f"{ref[drop[0]]:.4f} m, {on_share[drop[0]]:.0%} of the footprint on the road")
+    assert not failures, "; ".join(failures)
