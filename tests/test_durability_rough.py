@@ -64,3 +64,57 @@ def test_cobblestone_durability_loads_are_bounded(method, cobblestone_crg, tmp_p
         assert fz.max() < 5.0 * static[k], f"{corner} Fz {fz.max():.0f} N > 5 x static {static[k]:.0f} N"
         assert dropouts(fz, dt) == 0, f"{corner} Fz drops out on the cobblestones"
         assert np.abs(mz).max() < 5000.0, f"{corner} |Mz| {np.abs(mz).max():.0f} N m"
+
+
+@pytest.fixture(scope="module")
+def ragged_crg(tmp_path_factory):
+    """The ragged-edge cobblestone of the enveloping drop-out: ``tireroad road make cobblestone
+    --length 14 --width 3 -p curvature=0.02 -p hole_fraction=0.01 -p edge_nan=0.1 -p seed=3``."""
+    from tireroad.roads.make import make_rough
+
+    return make_rough("cobblestone", tmp_path_factory.mktemp("ragged") / "cob.crg", length=14.0, width=3.0,
+                      curvature=0.02, hole_fraction=0.01, edge_nan=0.1, seed=3)
+
+
+def step_bound(tire, speed: float, dt: float, wheel_speed: float = 1.0) -> float:
+    """Largest change of a tire's Fz (N) in one step ``dt`` (s) at ``speed`` (m/s) over a road
+    the enveloping cams see: k_z·Δpen + c_z·Δ(pen rate).
+
+    The effective road under the cams rises at most at the cam contour's steepest slope within
+    its reach, s (0.33 for the 235/45 R17), so over one step of travel the penetration changes
+    by at most (s·v + w)·dt, w (m/s) the wheel centre's vertical speed (1 m/s: a wheel hopping
+    5 mm at 30 Hz). The forward slope of the plane, the difference of the two cams over l_s,
+    turns by at most 2·s·v·dt / l_s, which changes the penetration rate by v times that.
+    """
+    from tireroad.contact import make_contact
+
+    m = make_contact("enveloping", tire)
+    s = float(abs(m._contour_and_slope(np.array([m.reach]))[1][0]))
+    d_pen = (s * speed + wheel_speed) * dt
+    d_rate = speed * 2.0 * s * speed * dt / m.l_s
+    return tire.vertical_stiffness * d_pen + tire.vertical_damping * d_rate
+
+
+def test_enveloping_fz_changes_per_step_within_the_physics_at_a_ragged_edge(ragged_crg, tmp_path):
+    # The outer wheels run within ~0.1 m of the ragged NaN edge: RL went from 1771 N to 0 in one
+    # 1 ms step at t = 0.555 s (a cam holding on to one sample at the end of its reach
+    # entered the effective plane with full weight) and took ~10 ms to come back.
+    car = load_vehicle(ROOT / "vehicles" / "passenger_car.toml")
+    static = car.static_wheel_loads()
+    speed = 30.0
+    durability_job({"roads": [str(ragged_crg)], "speeds_kmh": [speed], "contact": "enveloping",
+                    "start_s": 2.5, "lateral_offset": 0.6, "distance_m": 5.0, "plots": False}, tmp_path)
+    run = next(p for p in tmp_path.iterdir() if p.is_dir())
+    ch = read_channels(run / "channels.csv", ["time"] + [f"{c}_Fz" for c in CORNERS])[0]
+    dt = float(np.median(np.diff(ch["time"])))
+    assert ch["time"][-1] > 0.58                           # past the old drop-out
+    bound = step_bound(car.tires[2], speed / 3.6, dt)
+    assert 900.0 < bound < 1500.0                          # 1.2 kN for this tire at 30 km/h
+    for k, corner in enumerate(CORNERS):
+        fz = ch[f"{corner}_Fz"]
+        jump = np.abs(np.diff(fz))
+        i = int(np.argmax(jump))
+        assert jump[i] <= bound, (f"{corner} Fz {fz[i]:.0f} -> {fz[i + 1]:.0f} N in one step at "
+                                  f"t = {ch['time'][i + 1]:.3f} s, more than {bound:.0f} N")
+        unloads = (fz[:-1] > 0.5 * static[k]) & (fz[1:] <= 0.05 * static[k])
+        assert not unloads.any(), f"{corner} drops from half its static load to 0 in one step"
