@@ -142,3 +142,21 @@ def test_a_millimetre_over_nan_edges_changes_the_penetration_by_little(road, swe
         failures.append(f"{drop.size} drop-outs, the first at {drop[0]} mm: overlap "
                         f"{ref[drop[0]]:.4f} m, {on_share[drop[0]]:.0%} of the footprint on the road")
     assert not failures, "; ".join(failures)
+
+
+def test_compiled_and_numpy_agree_at_the_ragged_edge(road, sweeps, methods, monkeypatch):
+    from tireroad import jit
+
+    if not jit.ENABLED:
+        pytest.skip("numba is off (TIREROAD_JIT=0): nothing to compare")
+    c, y, _, on_share = sweeps("sideways over the left edge, x = 0.6")
+    edge = (on_share > 0.0) & (on_share < 1.0)            # the poses with samples off the road
+    c, y = c[edge][::5], y[edge][::5]
+    m = methods["enveloping"]
+    fast = m.evaluate(road, c, y)
+    with monkeypatch.context() as mp:
+        mp.setattr(jit, "ENABLED", False)
+        slow = m.evaluate(road, c, y)
+    for field in ("point", "normal", "penetration", "in_contact", "mu", "on_road", "volume", "clamped"):
+        np.testing.assert_allclose(np.asarray(getattr(fast, field), float), np.asarray(getattr(slow, field), float),
+                                   rtol=1e-9, atol=1e-9, err_msg=field)

@@ -67,12 +67,19 @@ all wheels.
 
 The frame follows the road plane fitted over ±0.6 R0 around the centre, as in
 `equivalent_volume` (the reference road the obstacles stand on, not the grid cell under
-the centre). Off the road a lattice sample carries nothing: each lane's area is
-scaled by the share of its samples within the cams' reach that are on the road, a cam
-lowered only onto the ramp toward off-road samples does not count, the plane's slopes
-fade toward the frame's when fewer than half the cams are on the road, and the contact
-point moves to the on-road part: a wheel leaving the road fades out instead of
-extrapolating the plane (which had put contact points at z = 4 m and 12 m). The cams are
+the centre). Off the road a lattice sample carries nothing, and nothing changes at once
+where samples leave the road (a ragged NaN edge, a NaN hole): each sample within a cam's
+reach is weighted by (1 − (u/reach)²)², which is 0 where samples enter or leave the
+reach; a cam counts in the plane fit by the weighted share of its samples on the road
+(0 with none: a cam lowered only onto the ramp toward off-road samples); each lane's area
+is scaled by that share over its two cams; the cams' missing weight pulls the plane's
+slopes toward the frame's (`kernels.OFF_ROAD_PULL`), so that the lane or two left on the
+road at its edge, too narrow to tell a camber slope, cannot swing the plane; and the
+contact point moves to the on-road part. A wheel leaving the road fades out instead of
+extrapolating the plane (which had put contact points at z = 4 m and 12 m). (Before the
+weights, a cam holding on to one sample at the far end of its reach, the rest of it over
+no road, hung 70 mm low and entered the plane with full weight: on a ragged cobblestone
+edge the penetration fell from 8.5 to 2.6 mm in 1 mm of travel, Fz from 1.8 kN to 0.) The cams are
 longer and flatter than the tire, so a step at the far end of their reach can lift the
 effective height above the rigid disc's deepest overlap (`Enveloping._cam_excess`); the
 `base.guard` cap allows that much, and counts any correction beyond.
