@@ -18,7 +18,6 @@ import tireroad as tr
 from tireroad import jit
 from tireroad.contact import geometry
 from tireroad.roads.mesh import MeshRoad
-from tireroad.roads.rdf2d import Road2D
 from tireroad.vehicle.driver import make_maneuver
 from tireroad.vehicle.model import load_vehicle
 from tireroad.contact import fused
@@ -87,8 +86,8 @@ def run(car, road, start, method, mode, monkeypatch, maneuver=None):
             if mode == "separate":
                 sim._fused = None
             assert (sim._fused is not None) == (mode == "fused")
-            if mode == "fused" and not isinstance(road, Road2D):
-                assert sim.groups[0].record is not None          # contact and tire in one call
+            if mode == "fused":
+                assert sim._one_call()                  # powertrain, contact and tire in one call
             result = sim.run(DURATION)
         finally:
             sim.close()
