@@ -19,7 +19,10 @@ mesh's, and the curved CRG's over the grid's, from the best bursts of this run.
 
 The figures are those of the compiled kernels (`tireroad.jit`, numba) when numba is
 installed, which the note says; ``TIREROAD_JIT=0 tireroad bench --only contact`` gives
-the numpy path's figures for comparison.
+the numpy path's figures for comparison. Compiled, a call on a road with a record (every
+road here but the pycrg one) is one kernel with the road's queries inside
+(`tireroad.contact.fused`); the share of road queries is measured through a wrapped road,
+which has no record, so on the staged path (the same kernels, Python queries between them).
 
 Two figures per row: the value is `tireroad.benchmarks.measure` (mean over long runs, as
 every area reports); the note adds the best of many short bursts, the cost of a call
