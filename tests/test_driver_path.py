@@ -203,3 +203,31 @@ def test_straight_follows_the_path_at_its_offset_and_circle_starts_at_the_start(
     assert c.path.point(0.0) == pytest.approx((3.0, 4.0))
     assert c.path.heading_at(0.0) == pytest.approx(math.pi / 2, abs=0.01)
     assert np.hypot(c.path.x + 17.0, c.path.y - 4.0) == pytest.approx(20.0)   # centre 20 m left
+
+
+@pytest.mark.parametrize("closed", [False, True], ids=["open", "loop"])
+def test_compiled_nearest_walks_as_the_python_one(closed, monkeypatch):
+    """`nearest_kernel` (the driver's per-step search, compiled) against `Path.nearest` in
+    Python: a point driving along a wavy path (the walk), jumping across it (the full search
+    after MAX_WALK), past its ends and across a loop's seam."""
+    from tireroad import jit
+    from tireroad.roads import path as path_module
+
+    if not jit.ENABLED:
+        pytest.skip("compares the compiled search (TIREROAD_JIT=0 runs Python only)")
+    t = np.linspace(0.0, 2 * np.pi if closed else 60.0, 1201)
+    x, y = ((30 * np.cos(t), 20 * np.sin(t)) if closed else (t, 2.0 * np.sin(0.3 * t)))
+    if closed:
+        x[-1], y[-1] = x[0], y[0]
+    rng = np.random.default_rng(4)
+    k = np.arange(4000)
+    pts = np.column_stack([np.interp(k, [0, 3999], [x[0] - 3, x[-1] + 3]) if not closed else 31 * np.cos(k / 600),
+                           (np.sin(k / 50.0) if not closed else 21 * np.sin(k / 600))])
+    pts[::397] = rng.uniform(-40, 40, (len(pts[::397]), 2))          # jumps: a full search
+    compiled, python = path_module.Path(x, y, closed=closed), path_module.Path(x, y, closed=closed)
+    got = [compiled.nearest(px, py) for px, py in pts]
+    with monkeypatch.context() as m:
+        m.setattr(jit, "ENABLED", False)
+        want = [python.nearest(px, py) for px, py in pts]
+    np.testing.assert_allclose(np.array(got), np.array(want), rtol=0, atol=1e-12)
+    assert compiled._hint == python._hint

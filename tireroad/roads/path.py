@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from tireroad import jit
 from tireroad.errors import TireRoadError
 
 LINE_SPACING = 1.0           # m between the samples of a straight line
@@ -68,6 +69,7 @@ class Path:
         self.unbounded = (False, False)  # the road goes on before the first / after the last point
         self.heading = np.arctan2(np.diff(y), np.diff(x))          # (M-1,) per segment
         self._hint = None                # nearest vertex of the last `nearest` call
+        self._hint_array = None          # the same for `nearest_kernel` (made on first use)
         self._seg_hint = 0               # segment of the last `point_at` call
         self._xl, self._yl, self._sl = x.tolist(), y.tolist(), self.s.tolist()
 
@@ -176,6 +178,13 @@ class Path:
         longer than `MAX_WALK` samples, search the whole path. Then the foot point on the
         two segments at that vertex.
         """
+        if jit.ENABLED:
+            hint = self._hint_array
+            if hint is None:
+                hint = self._hint_array = np.array([-1 if self._hint is None else self._hint], np.int64)
+            s, e = nearest_kernel(self.x, self.y, self.s, self.closed, hint, float(x), float(y), MAX_WALK)
+            self._hint = int(hint[0])
+            return s, e
         xl, yl, n = self._xl, self._yl, len(self._xl)
         k = self._hint
         if k is None:
@@ -351,3 +360,60 @@ def load_path_csv(file) -> Path:
     if closed:
         x, y, s = x[:-1], y[:-1], s[:-1]
     return Path(x, y, s, closed=closed, name=file.name)
+
+
+@jit.kernel
+def nearest_kernel(x, y, s, closed, hint, px, py, max_walk):
+    """`Path.nearest` compiled: the walk from the last nearest vertex ``hint[0]`` (-1: none,
+    a full search; updated in place), then the foot point on the two segments at that
+    vertex: (station, signed lateral error) m. The same steps and formulas as the Python."""
+    n = x.shape[0]
+    k = hint[0]
+    if k < 0:
+        k = _closest_vertex(x, y, px, py)
+    else:
+        d = (x[k] - px) ** 2 + (y[k] - py) ** 2
+        for step in (1, -1):
+            moved = 0
+            while True:
+                j = k + step
+                if closed:
+                    j %= n - 1                  # the last point repeats the first
+                elif not (0 <= j < n):
+                    break
+                dj = (x[j] - px) ** 2 + (y[j] - py) ** 2
+                if dj >= d:
+                    break
+                k, d, moved = j, dj, moved + 1
+                if moved > max_walk:
+                    k = _closest_vertex(x, y, px, py)
+                    break
+            if moved:
+                break
+    hint[0] = k
+    out_s, out_e, dist = math.nan, math.nan, math.inf
+    for i in (k - 1, k):
+        i = i % (n - 1) if closed else min(max(i, 0), n - 2)
+        x0, y0, x1, y1 = x[i], y[i], x[i + 1], y[i + 1]
+        dx, dy = x1 - x0, y1 - y0
+        length2 = dx * dx + dy * dy
+        w = ((px - x0) * dx + (py - y0) * dy) / length2
+        lo_w = -math.inf if (i == 0 and not closed) else 0.0
+        hi_w = math.inf if (i == n - 2 and not closed) else 1.0
+        w = min(max(w, lo_w), hi_w)
+        d = math.hypot(px - x0 - w * dx, py - y0 - w * dy)
+        if d < dist:
+            out_e = (-(px - x0) * dy + (py - y0) * dx) / math.sqrt(length2)
+            out_s, dist = s[i] + w * (s[i + 1] - s[i]), d
+    return out_s, out_e
+
+
+@jit.kernel
+def _closest_vertex(x, y, px, py):
+    """Index of the vertex nearest (px, py) (the first of equals, as ``np.argmin``)."""
+    best, k = math.inf, 0
+    for i in range(x.shape[0]):
+        d = (x[i] - px) ** 2 + (y[i] - py) ** 2
+        if d < best:
+            best, k = d, i
+    return k
