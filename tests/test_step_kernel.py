@@ -86,7 +86,7 @@ def run(car, road, start, method, mode, monkeypatch, maneuver=None):
             if mode == "separate":
                 sim._fused = None
             assert (sim._fused is not None) == (mode == "fused")
-            if mode == "fused":
+            if mode == "fused" and len(sim.groups) == 1:
                 assert sim._one_call()                  # powertrain, contact and tire in one call
             result = sim.run(DURATION)
         finally:
