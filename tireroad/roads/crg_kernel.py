@@ -81,7 +81,7 @@ MAX_BORDER_ERROR = 1.0e-8         # m, OpenCRG's tolerance at the v border of un
  F_SMOOTH_BEGIN, F_SMOOTH_END, F_SEARCH_CLOSED, F_FAST, F_STRAIGHT) = range(14)
 # Rows of `CrgTables.line`
 (L_X, L_Y, L_PHI, L_REFZ, L_BANK, L_PK_PHI, L_PK_COS, L_PK_SIN, L_PK_CURV, L_INV_LEN, L_INV_TA,
- L_INV_TB) = range(12)
+ L_INV_TB, L_FWD_X, L_FWD_Y, L_BACK_X, L_BACK_Y, L_SEG_X, L_SEG_Y) = range(18)
 
 
 @dataclass
@@ -185,7 +185,8 @@ class CrgTables:
         flags[F_STRAIGHT] = not closed[1] and straight_line(g.x, g.y, g.u, par)
         pk_phi, pk_curv = heading_curvature(g.x, g.y, phi, du, par[P_PHI_FIRST], par[P_PHI_LAST])
         line = np.ascontiguousarray(np.vstack([g.x, g.y, phi, g.ref_z, g.bank, pk_phi, np.cos(pk_phi),
-                                               np.sin(pk_phi), pk_curv, *search_reciprocals(g.x, g.y)]),
+                                               np.sin(pk_phi), pk_curv, *search_reciprocals(g.x, g.y),
+                                               *search_directions(g.x, g.y)]),
                                     dtype=float)
         with np.errstate(divide="ignore"):
             vgrid = np.vstack([g.v, np.append(1.0 / np.diff(g.v), np.nan)])
@@ -288,6 +289,24 @@ def search_reciprocals(x, y):
     with np.errstate(divide="ignore", invalid="ignore"):
         rows = [1.0 / np.sqrt(x2x1 * x2x1 + y2y1 * y2y1), 1.0 / (x2x0 * x2x1 + y2y0 * y2y1),
                 1.0 / (x3x1 * x2x1 + y3y1 * y2y1)]
+    return [np.append(np.nan, r) for r in rows]
+
+
+def search_directions(x, y):
+    """Per reference point i the differences of reference points that crgEvalxy2uv.c's
+    walks and answer take at i (m; indices clipped to the line as there): the forward
+    walk's normal direction P_(i+1) - P_(i-1) (also the answer's P_(i+1) - P_(i-1)), the
+    backward walk's P_i - P_(i-2) and the segment P_i - P_(i-1), x rows then y rows.
+
+    A difference of two doubles tabulated is the same double as computed in the loop, so
+    the search answers the same bits with two loads where it took four and a subtraction.
+    Entry 0 is unused (the search's index is >= 1).
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    nu = len(x)
+    i = np.arange(1, nu)
+    im2, nxt = np.maximum(i - 2, 0), np.minimum(i + 1, nu - 1)
+    rows = [x[nxt] - x[i - 1], y[nxt] - y[i - 1], x[i] - x[im2], y[i] - y[im2], x[i] - x[i - 1], y[i] - y[i - 1]]
     return [np.append(np.nan, r) for r in rows]
 
 
@@ -645,6 +664,11 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
     # when a newer entry is pushed and at the end): no round trip through memory per point
     used, head = hist_state[0], hist_state[1]
     hx0, hy0, hi0 = hist_x[head], hist_y[head], hist_index[head]
+    # the rows the walks read, as 1-D views; the reference points' differences tabulated
+    # (`search_directions`: the same doubles)
+    lx, ly = line[L_X], line[L_Y]
+    fwd_x, fwd_y, back_x, back_y = line[L_FWD_X], line[L_FWD_Y], line[L_BACK_X], line[L_BACK_Y]
+    seg_x, seg_y = line[L_SEG_X], line[L_SEG_Y]
     for p in range(n):
         px, py = x[p], y[p]
         if not (math.isfinite(px) and math.isfinite(py)):
@@ -687,9 +711,7 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
         t_prod = 0.0
         wraps = 0
         while True:                                   # forward while P is ahead of the normal at `index`
-            nxt = index + 1 if index + 1 < nu else nu - 1
-            prod = ((px - line[0, index]) * (line[0, nxt] - line[0, index - 1])
-                    + (py - line[1, index]) * (line[1, nxt] - line[1, index - 1]))
+            prod = (px - lx[index]) * fwd_x[index] + (py - ly[index]) * fwd_y[index]
             if prod > 0.0:
                 if index < nu - 1:
                     index += 1
@@ -711,12 +733,8 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
             uo[p], vo[p] = math.nan, math.nan
             continue
         while True:                                   # back while P is behind the normal at index - 1
-            im2 = index - 2 if index > 1 else 0
-            x0, x1, x2 = line[0, im2], line[0, index - 1], line[0, index]
-            y0, y1, y2 = line[1, im2], line[1, index - 1], line[1, index]
-            xxx1, x2x0 = px - x1, x2 - x0
-            yyy1, y2y0 = py - y1, y2 - y0
-            prod = xxx1 * x2x0 + yyy1 * y2y0
+            xxx1, yyy1 = px - lx[index - 1], py - ly[index - 1]
+            prod = xxx1 * back_x[index] + yyy1 * back_y[index]
             if prod < 0.0:
                 if index > 1:
                     index -= 1
@@ -733,15 +751,12 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
                     break
             else:
                 break
-        x2x1, y2y1 = x2 - x1, y2 - y1
-        v = (x2x1 * yyy1 - y2y1 * xxx1) * line[L_INV_LEN, index]
+        v = (seg_x[index] * yyy1 - seg_y[index] * xxx1) * line[L_INV_LEN, index]
         nxt = index + 1
         if nxt >= nu:
             nxt = nu - 1
-        x3x1, y3y1 = line[0, nxt] - x1, line[1, nxt] - y1
-        x2xx, y2yy = x2 - px, y2 - py
         ta = prod * line[L_INV_TA, index]
-        tb = (x3x1 * x2xx + y3y1 * y2yy) * line[L_INV_TB, index]
+        tb = (fwd_x[index] * (lx[index] - px) + fwd_y[index] * (ly[index] - py)) * line[L_INV_TB, index]
         du = ta / (ta + tb) * par[P_DU]
         u = (index - 1) * par[P_DU] + du + par[P_U0]
         if flags[F_SEARCH_CLOSED] and closed:             # past the closed range: from the other end
