@@ -669,6 +669,14 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
     lx, ly = line[L_X], line[L_Y]
     fwd_x, fwd_y, back_x, back_y = line[L_FWD_X], line[L_FWD_Y], line[L_BACK_X], line[L_BACK_Y]
     seg_x, seg_y = line[L_SEG_X], line[L_SEG_Y]
+    inv_len, inv_ta, inv_tb = line[L_INV_LEN], line[L_INV_TA], line[L_INV_TB]
+    # the scalars in locals: read once, not after each store of the loop (which, to the
+    # compiler, might have changed ``par``)
+    u0, u1, du_cell = par[P_U0], par[P_U1], par[P_DU]
+    wrap_closed = flags[F_SEARCH_CLOSED] != 0 and closed
+    lo_u, hi_u = (par[P_CLOSE_MAX], par[P_CLOSE_MIN]) if wrap_closed else (u0, u1)
+    xf, yf, cf, sf = par[P_X_FIRST], par[P_Y_FIRST], par[P_COS_FIRST], par[P_SIN_FIRST]
+    xl, yl, cl, sl = par[P_X_LAST], par[P_Y_LAST], par[P_COS_LAST], par[P_SIN_LAST]
     for p in range(n):
         px, py = x[p], y[p]
         if not (math.isfinite(px) and math.isfinite(py)):
@@ -676,7 +684,7 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
             continue
         if straight:                                  # the projection (`straight_line`), no history
             dx, dy = px - ux0, py - uy0
-            uo[p], vo[p] = par[P_U0] + dx * tx + dy * ty, dy * tx - dx * ty
+            uo[p], vo[p] = u0 + dx * tx + dy * ty, dy * tx - dx * ty
             continue
         use_hist, index = False, 0
         if used > 0:
@@ -751,28 +759,24 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
                     break
             else:
                 break
-        v = (seg_x[index] * yyy1 - seg_y[index] * xxx1) * line[L_INV_LEN, index]
+        v = (seg_x[index] * yyy1 - seg_y[index] * xxx1) * inv_len[index]
         nxt = index + 1
         if nxt >= nu:
             nxt = nu - 1
-        ta = prod * line[L_INV_TA, index]
-        tb = (fwd_x[index] * (lx[index] - px) + fwd_y[index] * (ly[index] - py)) * line[L_INV_TB, index]
-        du = ta / (ta + tb) * par[P_DU]
-        u = (index - 1) * par[P_DU] + du + par[P_U0]
-        if flags[F_SEARCH_CLOSED] and closed:             # past the closed range: from the other end
-            extrapolate_first, extrapolate_last = u > par[P_CLOSE_MAX], u < par[P_CLOSE_MIN]
-        else:
-            extrapolate_first, extrapolate_last = u < par[P_U0], u > par[P_U1]
-        if extrapolate_first:
-            dx1, dy1 = px - par[P_X_FIRST], py - par[P_Y_FIRST]
-            c, s = par[P_COS_FIRST], par[P_SIN_FIRST]
-            u = par[P_U0] + dx1 * c + dy1 * s
-            v = dy1 * c - dx1 * s
-        elif extrapolate_last:
-            dx1, dy1 = px - par[P_X_LAST], py - par[P_Y_LAST]
-            c, s = par[P_COS_LAST], par[P_SIN_LAST]
-            u = par[P_U1] + dx1 * c + dy1 * s
-            v = dy1 * c - dx1 * s
+        ta = prod * inv_ta[index]
+        tb = (fwd_x[index] * (lx[index] - px) + fwd_y[index] * (ly[index] - py)) * inv_tb[index]
+        du = ta / (ta + tb) * du_cell
+        u = (index - 1) * du_cell + du + u0
+        # past either end: extrapolated along the end's heading (past the closed range of a
+        # closed line's search: from the other end, `lo_u` > `hi_u` then)
+        if (u > lo_u) if wrap_closed else (u < lo_u):
+            dx1, dy1 = px - xf, py - yf
+            u = u0 + dx1 * cf + dy1 * sf
+            v = dy1 * cf - dx1 * sf
+        elif (u < hi_u) if wrap_closed else (u > hi_u):
+            dx1, dy1 = px - xl, py - yl
+            u = u1 + dx1 * cl + dy1 * sl
+            v = dy1 * cl - dx1 * sl
         if size > 1:                                  # a new newest entry, unless the newest has this segment
             if used == 0 or hi0 != nxt:
                 if used > 0:
