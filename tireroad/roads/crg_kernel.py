@@ -852,18 +852,22 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
     n = x.shape[0]
     zq, normal = np.full(n, np.nan), np.empty((n, 3))
     mu, inside = np.zeros(n), np.zeros(n, np.bool_)
+    # the scalars and rows in locals / 1-D views, read once (not after each store of the
+    # loop, which to the compiler might have changed ``par`` or ``line``)
     u0, u1, v0, v1 = par[P_U0], par[P_U1], par[P_ROAD_V0], par[P_ROAD_V1]
     cv0, cv1, du = par[P_V0], par[P_V1], par[P_DU]
     inv_du, inv_dv = 1.0 / du, 1.0 / par[P_DV]
     nu, nv = flags[F_NU], flags[F_NV]
     fast, bank_on, even = flags[F_FAST] != 0, flags[F_HAS_BANK] != 0, flags[F_V_EVEN] != 0
-    closed, dv = flags[F_CLOSED] != 0, par[P_DV]
+    closed = flags[F_CLOSED] != 0
+    vpos, vinv, vbin_inv, vbin_last = vgrid[0], vgrid[1], par[P_VBIN_INV], vbin.shape[0] - 1
+    refz, bank, pk_curv, pk_cos, pk_sin = line[L_REFZ], line[L_BANK], line[L_PK_CURV], line[L_PK_COS], line[L_PK_SIN]
     tol = 1e-9 * max(1.0, abs(u1 - u0))
     uu, vv = crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, hist_state)
     for p in range(n):
-        normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0
         u, v = uu[p], vv[p]
         if not (u >= u0 - tol and u <= u1 + tol and v >= v0 - tol and v <= v1 + tol):
+            normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0          # off the road
             continue
         ua, ub = max(u - hu, u0), min(u + hu, u1)
         va, vb = max(v - hv, v0), min(v + hv, v1)
@@ -872,43 +876,47 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
             if even:
                 iv, fv = _cell((v - cv0) * inv_dv, nv)
             else:                                    # the cell `_index_v`'s bisection finds
-                iv = vbin[min(max(int((v - vgrid[0, 0]) * par[P_VBIN_INV]), 0), vbin.shape[0] - 1)]
-                while iv > 0 and v < vgrid[0, iv]:
+                iv = vbin[min(max(int((v - vpos[0]) * vbin_inv), 0), vbin_last)]
+                while iv > 0 and v < vpos[iv]:
                     iv -= 1
-                while iv < nv - 2 and v >= vgrid[0, iv + 1]:
+                while iv < nv - 2 and v >= vpos[iv + 1]:
                     iv += 1
-                fv = min(max((v - vgrid[0, iv]) * vgrid[1, iv], 0.0), 1.0)
+                fv = min(max((v - vpos[iv]) * vinv[iv], 0.0), 1.0)
             z00 = z[iu, iv]
             z10 = z[iu + 1, iv] - z00
             z01 = z[iu, iv + 1]
             z11 = z[iu + 1, iv + 1] - (z10 + z01)
             z01 -= z00
-            r0, r1 = line[L_REFZ, iu], line[L_REFZ, iu + 1]
-            zc = (z11 * fv + z10) * fu + z01 * fv + z00 + (r0 + fu * (r1 - r0))
-            b0, b1 = line[L_BANK, iu], line[L_BANK, iu + 1]
+            r0, r1 = refz[iu], refz[iu + 1]
+            dzdu_cell = z11 * fv + z10                # the cell's dz/du (per cell), at fv
+            zc = dzdu_cell * fu + z01 * fv + z00 + (r0 + fu * (r1 - r0))
             if bank_on:
-                zc += (b0 + fu * (b1 - b0)) * v
+                b0, db = bank[iu], bank[iu + 1] - bank[iu]
+                bank_u = b0 + fu * db                 # the banking at u (m/m)
+                zc += bank_u * v
             if not math.isfinite(zc):
+                normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0      # a hole
                 continue
             if (ua - u0) * inv_du >= iu and (ub - u0) * inv_du <= iu + 1:
-                dzdu = ((z11 * fv + z10) + (r1 - r0) + ((b1 - b0) * v if bank_on else 0.0)) * inv_du
+                dzdu = (dzdu_cell + (r1 - r0) + (db * v if bank_on else 0.0)) * inv_du
             else:
                 dzdu = _slope(_core_z(ua, v, z, vgrid, line, par, vbin, nu, nv, even, bank_on), zc,
                               _core_z(ub, v, z, vgrid, line, par, vbin, nu, nv, even, bank_on), ua, u, ub)
             if even:
                 same, inv_cell = (va - cv0) * inv_dv >= iv and (vb - cv0) * inv_dv <= iv + 1, inv_dv
             else:
-                same, inv_cell = va >= vgrid[0, iv] and vb <= vgrid[0, iv + 1], vgrid[1, iv]
+                same, inv_cell = va >= vpos[iv] and vb <= vpos[iv + 1], vinv[iv]
             if same:
                 dzdv = (z11 * fu + z01) * inv_cell
                 if bank_on:
-                    dzdv += b0 + fu * (b1 - b0)
+                    dzdv += bank_u
             else:
                 dzdv = _slope(_core_z(u, va, z, vgrid, line, par, vbin, nu, nv, even, bank_on), zc,
                               _core_z(u, vb, z, vgrid, line, par, vbin, nu, nv, even, bank_on), va, v, vb)
         else:
             zc = _z_at(u, v, z, vgrid, line, par, flags)
             if not math.isfinite(zc):
+                normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0      # a hole, no height
                 continue
             dzdu = _slope(_z_at(ua, v, z, vgrid, line, par, flags), zc,
                           _z_at(ub, v, z, vgrid, line, par, flags), ua, u, ub)
@@ -917,9 +925,9 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
             if closed:
                 u = _valid_u(u, par, flags)
             iu, _ = _cell((u - u0) / du, nu)
-        curv = line[L_PK_CURV, iu]                   # the reference line's, as `_pk_at` at v = 0
+        curv = pk_curv[iu]                           # the reference line's, as `_pk_at` at v = 0
         along = dzdu / (1.0 - curv * v) if curv != 0.0 else dzdu
-        c, s = line[L_PK_COS, iu], line[L_PK_SIN, iu]
+        c, s = pk_cos[iu], pk_sin[iu]
         gx, gy = along * c - dzdv * s, along * s + dzdv * c
         inv = 1.0 / math.sqrt(gx * gx + gy * gy + 1.0)       # as `normals_from_gradient`
         zq[p], mu[p], inside[p] = zc, 1.0, True
