@@ -829,6 +829,19 @@ def _core_z(u, v, z, vgrid, line, par, vbin, nu, nv, even, bank_on):
 
 
 @jit.kernel
+def _stretch(curv, v):
+    """1 / (1 - kappa v): the along-line slope per du of a u step at v (m) on a reference
+    line of curvature ``curv`` (1/m); 1 on a straight one.
+
+    `crg_query_kernel` takes it per point as soon as the u cell is known and multiplies the
+    slope by it, off the chain of the height's arithmetic (the slope divided by 1 - kappa v
+    would wait for the slope: the division then lengthens each point's critical path;
+    the two differ by an ulp).
+    """
+    return 1.0 / (1.0 - curv * v) if curv != 0.0 else 1.0
+
+
+@jit.kernel
 def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, hist_state, vbin):
     """`CrgRoad.query` in one loop: height, difference normal, mu 1 and on-road flag.
 
@@ -864,6 +877,7 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
     refz, bank, pk_curv, pk_cos, pk_sin = line[L_REFZ], line[L_BANK], line[L_PK_CURV], line[L_PK_COS], line[L_PK_SIN]
     tol = 1e-9 * max(1.0, abs(u1 - u0))
     uu, vv = crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, hist_state)
+    iv_last = 0          # the long-section cell of the last point in the core (uneven spacing)
     for p in range(n):
         u, v = uu[p], vv[p]
         if not (u >= u0 - tol and u <= u1 + tol and v >= v0 - tol and v <= v1 + tol):
@@ -873,14 +887,18 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
         va, vb = max(v - hv, v0), min(v + hv, v1)
         if fast and u >= u0 and u <= u1 and v >= cv0 and v <= cv1:
             iu, fu = _cell((u - u0) * inv_du, nu)   # (times the reciprocal: equal to round-off)
+            stretch = _stretch(pk_curv[iu], v)
             if even:
                 iv, fv = _cell((v - cv0) * inv_dv, nv)
-            else:                                    # the cell `_index_v`'s bisection finds
-                iv = vbin[min(max(int((v - vpos[0]) * vbin_inv), 0), vbin_last)]
-                while iv > 0 and v < vpos[iv]:
-                    iv -= 1
-                while iv < nv - 2 and v >= vpos[iv + 1]:
-                    iv += 1
+            else:                                    # the cell `_index_v`'s bisection finds:
+                iv = iv_last                         # the last point's if v is in it (mostly),
+                if not (v >= vpos[iv] and v < vpos[iv + 1]):
+                    iv = vbin[min(max(int((v - vpos[0]) * vbin_inv), 0), vbin_last)]    # else from the bins
+                    while iv > 0 and v < vpos[iv]:
+                        iv -= 1
+                    while iv < nv - 2 and v >= vpos[iv + 1]:
+                        iv += 1
+                    iv_last = iv
                 fv = min(max((v - vpos[iv]) * vinv[iv], 0.0), 1.0)
             z00 = z[iu, iv]
             z10 = z[iu + 1, iv] - z00
@@ -925,8 +943,8 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
             if closed:
                 u = _valid_u(u, par, flags)
             iu, _ = _cell((u - u0) / du, nu)
-        curv = pk_curv[iu]                           # the reference line's, as `_pk_at` at v = 0
-        along = dzdu / (1.0 - curv * v) if curv != 0.0 else dzdu
+            stretch = _stretch(pk_curv[iu], v)
+        along = dzdu * stretch
         c, s = pk_cos[iu], pk_sin[iu]
         gx, gy = along * c - dzdv * s, along * s + dzdv * c
         inv = 1.0 / math.sqrt(gx * gx + gy * gy + 1.0)       # as `normals_from_gradient`
