@@ -50,7 +50,13 @@ at (u, v)), friction 1. The kernels run as plain Python when numba is missing
 Speed (numba): calls between compiled functions that pass arrays cost tens of
 nanoseconds each (reference counting), more than a point's arithmetic, so the hot
 loops (`crg_xy_to_uv`, the in-core path of `crg_query_kernel`) are written flat; the
-faithful per-point cores (`_z_at`, `_index_v`, `_pk_at`) serve the rest.
+faithful per-point cores (`_z_at`, `_index_v`, `_pk_at`) serve the rest. In the hot
+loops the scalars and table rows are read into locals once per call, what is the same
+for every point is tabulated at load (`search_directions`), and the four difference
+heights of a point are no searches: they are taken at u +- h_u, v +- h_v of the centre's
+(u, v), mostly from the centre's cell. A curved query costs more than a straight one by
+the search (three walk steps, the interpolation's division, the history) and the
+banking terms; the rest is the grid's arithmetic.
 """
 
 from __future__ import annotations
@@ -95,13 +101,14 @@ class CrgTables:
     v : ndarray (2, nv)
         Long-section positions (m) and the reciprocal width of the cell that starts at
         each (1/m; the last unused).
-    line : ndarray (12, nu)
+    line : ndarray (18, nu)
         Reference line per cross section (rows ``L_*``): x (m), y (m), heading of the
         segment that starts there (rad, OpenCRG's phi channel), elevation (m), banking
         (m/m); then per u cell what OpenCRG's heading and curvature evaluation answers
         there (heading, its cosine and sine, curvature of the reference line in 1/m);
         then per search interval the reciprocals of the x-y search's segment length and
-        of its two interpolation denominators (`search_reciprocals`).
+        of its two interpolation denominators (`search_reciprocals`) and the differences
+        of reference points its walks take (`search_directions`, m).
     par, flags : ndarray
         Scalars (index names ``P_*``, ``F_*`` of this module).
     vbin : ndarray (int64)
