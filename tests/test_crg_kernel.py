@@ -246,6 +246,45 @@ def test_road_query_matches_the_pycrg_evaluator(case, generated):
         assert_close(qa.normal, qb.normal, f"{path.name} normal, 4 points")
 
 
+def wheel_patches(cp, ds, calls, per_wheel, seed):
+    """Query points as contact calls give them: per call 4 patches (a car's corners, 2.7 m
+    x 1.6 m) of ``per_wheel`` points a few cm apart in rows across the road, the car a bit
+    further along and turned at each call; wheels that reach past the road's edges or ends
+    too."""
+    rng = np.random.default_rng(seed)
+    (u0, u1), (v0, v1) = ds.u_range(), ds.v_range()
+    k = int(math.sqrt(per_wheel))
+    a, b = np.meshgrid(np.linspace(-0.15, 0.15, k), np.linspace(-0.1, 0.1, k), indexing="ij")
+    corners = np.array([[1.35, 0.8], [1.35, -0.8], [-1.35, 0.8], [-1.35, -0.8]])
+    out = []
+    for uc in np.linspace(u0 - 1.0, u1 + 1.0, calls):
+        vc = rng.uniform(v0 - 0.5, v1 + 0.5) if v1 > v0 else 0.0
+        turn = rng.uniform(-0.3, 0.3)
+        c, s = math.cos(turn), math.sin(turn)
+        du = (corners[:, :1] + a.ravel()) * c - (corners[:, 1:] + b.ravel()) * s
+        dv = (corners[:, :1] + a.ravel()) * s + (corners[:, 1:] + b.ravel()) * c
+        x, y = cp.uv_to_xy_many((uc + du).ravel(), (vc + dv).ravel())
+        out.append((np.asarray(x), np.asarray(y)))
+    return out
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_contact_like_queries_match_the_pycrg_evaluator(case, generated):
+    # patches of close points in calls one after another: the search's history and the
+    # query's reuse of the last point's long-section cell (uneven spacing) at work
+    path = crg_path(case, generated)
+    road, ref = CrgRoad(path), CrgRoad(path, evaluator="pycrg")
+    ds, cp = open_pair(path)
+    on = 0
+    for x, y in wheel_patches(cp, ds, 40, 36, 300 + len(case)):
+        a, b = road.query(x, y), ref._query_pycrg(x, y)
+        assert np.array_equal(a.inside, b.inside), path.name
+        assert_close(a.z, b.z, f"{path.name} z, wheel patches")
+        assert_close(a.normal, b.normal, f"{path.name} normal, wheel patches")
+        on += a.inside.sum()
+    assert on > 1000, path.name            # the patches are on the road, mostly
+
+
 def test_closed_line_past_its_end_is_off_road_in_the_kernel(tmp_path):
     # OpenCRG takes this straight line as closed (END_X = -22): its search wraps round
     # for ever for points past the end; the kernel answers u = v = NaN there, off road
