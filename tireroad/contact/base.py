@@ -78,6 +78,11 @@ class ContactMethod:
         """True if this method's settings have a compiled path."""
         return True
 
+    def fused_record(self):
+        """The record of this method's constants for `tireroad.contact.fused.contact_patch`,
+        or None (no fused form: the staged kernels run)."""
+        return None
+
     def evaluate(self, road, centers, spin_axes) -> ContactPatch:
         """Contact of N wheels (centres (N, 3) m, spin axes (N, 3) to the left) with ``road``."""
         from tireroad import jit
@@ -85,8 +90,10 @@ class ContactMethod:
         if jit.ENABLED and self.compiled():
             from tireroad.contact.fused import fused_evaluate
 
-            patch = fused_evaluate(self, road, centers, spin_axes)
-            return self._evaluate_compiled(road, centers, spin_axes) if patch is None else patch
+            arrays = fused_evaluate(self, road, centers, spin_axes)
+            if arrays is not None:
+                return ContactPatch(*arrays)
+            return self._evaluate_compiled(road, centers, spin_axes)
         return self._evaluate_numpy(road, centers, spin_axes)
 
 

@@ -85,6 +85,7 @@ import numpy as np
 from tireroad.errors import ContactError
 from tireroad.contact.base import ContactMethod, ContactPatch, guard
 from tireroad.contact import geometry as g
+from tireroad.contact import fused
 from tireroad.contact import kernels as K
 from tireroad.contact.one_point import disc_patch, patch_of, staged_patch
 
@@ -291,6 +292,13 @@ class Enveloping(ContactMethod):
         return n_on / np.maximum(n_in, 1), np.where(n_on > 0, mean_on - mean_in, 0.0)
 
     # -- evaluation ------------------------------------------------------------------------
+    def fused_record(self):
+        """`fused.EnvelopingRecord` of this method."""
+        return fused.EnvelopingRecord(*fused.stencil_head(self), g.FRAME_RISE, self.cams, self.xi_lattice,
+                                      self.spacing, self.w, len(self.u_lattice), self.lanes, self.r_lane,
+                                      self.u_lattice, self.reach, self.a_e, self.b_e, self.c_e, self.l_s,
+                                      self.lane_width, *self.table, 1e-6, self.allowance)
+
     def _evaluate_compiled(self, road, centers, spin_axes) -> ContactPatch:
         """`_evaluate_numpy` with the per-wheel work in `kernels` (same results): one compiled
         call before, between and after the two road queries where it can

@@ -63,6 +63,7 @@ import numpy as np
 from tireroad.errors import ContactError
 from tireroad.contact.base import ContactMethod, ContactPatch, guard
 from tireroad.contact import geometry as g
+from tireroad.contact import fused
 from tireroad.contact import kernels as K
 from tireroad.contact.one_point import disc_patch, patch_of, staged_patch
 
@@ -215,6 +216,13 @@ class EquivalentVolume(ContactMethod):
     def compiled(self) -> bool:
         """The kernels implement the fitted normal only (``normal='weighted'`` runs numpy)."""
         return self.normal_mode == "fit"
+
+    def fused_record(self):
+        """`fused.VolumeRecord` of this method (normal = 'fit')."""
+        return fused.VolumeRecord(*fused.stencil_head(self), g.FRAME_RISE, self.xi_lattice, self.spacing, self.w,
+                                  len(self.xi_lattice), self.strips, self.r2, self.xi_hi, self.strip_width,
+                                  self.gauss_t, self.gauss_w, *self.table, self.half_length, g.FIT_RIDGE,
+                                  g.VOLUME_ALLOWANCE)
 
     def _evaluate_compiled(self, road, centers, spin_axes) -> ContactPatch:
         """`_evaluate_numpy` (normal = 'fit') with the per-wheel work in `kernels` (same results):

@@ -9,9 +9,10 @@ to the bit (tests/test_fused_contact.py), without the Python between them.
 The method comes in as a record of its constants (`method_record`: a namedtuple whose
 class names the method; `contact_patch` picks the method's stages by it at compile time),
 the road as its record (`tireroad.roads.compiled.kernel_road`). `fused_patch` is the
-Python face: a `ContactPatch`, or None where the inputs need the checks of the method's
-own path (non-finite centres, zero spin axes: its error names the wheel); `fused_evaluate`
-is what `ContactMethod.evaluate` calls first.
+Python face: the patch's arrays (`FusedPatch`), or None where the inputs need the checks
+of the method's own path (non-finite centres, zero spin axes: its error names the wheel);
+`fused_evaluate` is what `ContactMethod.evaluate` calls first. The methods build their
+records (``fused_record``); this module imports none of them.
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ import numpy as np
 from tireroad import jit
 from tireroad.contact import geometry as g
 from tireroad.contact import kernels as K
-from tireroad.contact.base import ContactPatch
 from tireroad.roads.compiled import record_of, road_query
 
 # the stencil of the patch plane (`geometry.stencil_args` and the lattice offset) leads each record
@@ -38,38 +38,27 @@ EnvelopingRecord = namedtuple("EnvelopingRecord", _STENCIL + " rise cams xi_latt
 
 
 def method_record(method):
-    """The record of a contact method's constants for `contact_patch`, or None where its
-    settings have no fused form (numba off, one_point with ``iterations`` > 1, equivalent
-    volume with ``normal='weighted'``)."""
-    from tireroad.contact.enveloping import Enveloping
-    from tireroad.contact.equivalent_volume import EquivalentVolume
-    from tireroad.contact.one_point import OnePoint
-
+    """The record of a contact method's constants for `contact_patch` (the method's
+    ``fused_record``), or None where its settings have no fused form or numba is off."""
     if not jit.ENABLED or not method.compiled():
         return None
-    head = (*method._stencil, g.LATTICE_OFFSET, method.radius, method.width, g.PATCH_PASSES, g.BRIDGE_DEPTH,
+    return method.fused_record()
+
+
+def stencil_head(method) -> tuple:
+    """The fields every record starts with: the patch plane's stencil and its constants."""
+    return (*method._stencil, g.LATTICE_OFFSET, method.radius, method.width, g.PATCH_PASSES, g.BRIDGE_DEPTH,
             g.PATCH_RIDGE)
-    if isinstance(method, OnePoint):
-        if method.iterations != 1:
-            return None
-        return OnePointRecord(*head, np.inf, method.contour_xi, method.contour_zeta, method.contour_w)
-    if isinstance(method, EquivalentVolume):
-        m = method
-        return VolumeRecord(*head, g.FRAME_RISE, m.xi_lattice, m.spacing, m.w, len(m.xi_lattice), m.strips, m.r2,
-                            m.xi_hi, m.strip_width, m.gauss_t, m.gauss_w, *m.table, m.half_length, g.FIT_RIDGE,
-                            g.VOLUME_ALLOWANCE)
-    if isinstance(method, Enveloping):
-        m = method
-        return EnvelopingRecord(*head, g.FRAME_RISE, m.cams, m.xi_lattice, m.spacing, m.w, len(m.u_lattice),
-                                m.lanes, m.r_lane, m.u_lattice, m.reach, m.a_e, m.b_e, m.c_e, m.l_s, m.lane_width,
-                                *m.table, 1e-6, m.allowance)
-    return None
 
 
-def fused_evaluate(method, road, centers, spin_axes) -> ContactPatch | None:
+FusedPatch = namedtuple("FusedPatch", "point normal penetration in_contact mu on_road effective_height "
+                                       "forward_slope camber_slope volume clamped")
+
+
+def fused_evaluate(method, road, centers, spin_axes) -> FusedPatch | None:
     """``method.evaluate(road, ...)`` in one compiled call where the road and the method have
     records (kept on each: `tireroad.roads.compiled.record_of`, ``method._record``), else
-    None."""
+    None. The arrays of the `tireroad.contact.base.ContactPatch` it makes."""
     road_record = record_of(road)
     if road_record is None:
         return None
@@ -81,9 +70,9 @@ def fused_evaluate(method, road, centers, spin_axes) -> ContactPatch | None:
     return fused_patch(road_record, record, centers, spin_axes)
 
 
-def fused_patch(road_record, record, centers, spin_axes) -> ContactPatch | None:
-    """`ContactMethod.evaluate` by `contact_patch`: the same patch, or None where the inputs
-    need the method's own checks (the caller then evaluates the method, which raises)."""
+def fused_patch(road_record, record, centers, spin_axes) -> FusedPatch | None:
+    """`contact_patch` of the records: the patch's arrays, or None where the inputs need the
+    method's own checks (the caller then evaluates the method, which raises)."""
     c = np.asarray(centers, dtype=float)
     s = np.asarray(spin_axes, dtype=float)
     if not (c.ndim == 2 and c.shape[1] == 3 and s.shape == c.shape):
@@ -92,9 +81,7 @@ def fused_patch(road_record, record, centers, spin_axes) -> ContactPatch | None:
         road_record, record, c, s)
     if not valid:
         return None
-    return ContactPatch(point=point, normal=normal, penetration=pen, in_contact=touch, mu=mu, on_road=on_road,
-                        effective_height=height, forward_slope=fwd, camber_slope=cam, volume=volume,
-                        clamped=clamped)
+    return FusedPatch(point, normal, pen, touch, mu, on_road, height, fwd, cam, volume, clamped)
 
 
 @jit.kernel

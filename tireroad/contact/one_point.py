@@ -54,6 +54,7 @@ import numpy as np
 from tireroad.errors import ContactError
 from tireroad.contact.base import ContactMethod, ContactPatch, guard
 from tireroad.contact import geometry as g
+from tireroad.contact import fused
 from tireroad.contact import kernels as K
 
 # The tire's bottom that the follower measures (module doc): arc positions around the
@@ -88,6 +89,13 @@ class OnePoint(ContactMethod):
         self.contour_zeta = np.sqrt(self.radius ** 2 - self.contour_xi ** 2)
         self.contour_w = np.tile(CONTOUR_COLUMNS * self.width, len(CONTOUR_ROWS))
         self._stencil = g.stencil_args(self.radius, self.width)
+
+    def fused_record(self):
+        """`fused.OnePointRecord` (one plane iteration only; more: None)."""
+        if self.iterations != 1:
+            return None
+        return fused.OnePointRecord(*fused.stencil_head(self), np.inf, self.contour_xi, self.contour_zeta,
+                                    self.contour_w)
 
     def _plane(self, road, c, y):
         """The patch plane (`geometry.patch_plane`), ``iterations`` times re-centred on the contact point."""
