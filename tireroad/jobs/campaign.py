@@ -115,8 +115,20 @@ PLOT_DPI = 100
 PLOT_WIDTH_PX = 1200                 # width of a campaign plot at least, px
 INDEX_WRITE_INTERVAL = 2.0           # s between rewrites of index.csv while runs stream in
 EMBEDDED_ALLOWED_FAILURES = 1        # worker deaths a run survives on the embedded cluster
+# The embedded cluster's Dask settings. Its workers run one long task each and nobody
+# watches a dashboard, so Dask's periodic housekeeping is made rare: the statistical
+# profiler (a stack sample of the running task every 10 ms), the system and GIL monitors,
+# the event-loop health tick and the memory checks. Left at Dask's defaults they cost the
+# parent (scheduler, nannies) about 0.04 CPU s per s and every worker about 0.03, taken
+# from the runs on a machine with as many cores as workers; set so, below 0.01 together.
 EMBEDDED_CONFIG = {"distributed.scheduler.worker-saturation": 1.0,
-                   "distributed.scheduler.allowed-failures": EMBEDDED_ALLOWED_FAILURES}
+                   "distributed.scheduler.allowed-failures": EMBEDDED_ALLOWED_FAILURES,
+                   "distributed.scheduler.work-stealing": False,  # one run per worker: nothing to steal
+                   "distributed.worker.profile.enabled": False,
+                   "distributed.admin.system-monitor.interval": "2s",
+                   "distributed.admin.system-monitor.gil.enabled": False,
+                   "distributed.admin.tick.interval": "1s",
+                   "distributed.worker.memory.monitor-interval": "1s"}
 HASH_CHUNK = 1 << 20                 # bytes read at a time when hashing a file
 LABEL_UNSAFE = re.compile(r"[^A-Za-z0-9._+=-]+")
 
@@ -593,7 +605,7 @@ class _Cluster:
         config.__enter__()
         self._own.append(_ConfigRestore(config))
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=50)
+                               dashboard_address=None, silence_logs=50)
         self._own.append(cluster)
         self.client = Client(cluster)
         self._own.append(self.client)

@@ -48,8 +48,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.spatial import cKDTree
 
 from tireroad import jit
 from tireroad.formats import units as U
@@ -83,6 +81,11 @@ class SplineRoad(Road):
     kind = "3D spline"
 
     def __init__(self, points, width, bank, mu_left, mu_right, closed=False, path=None):
+        # scipy is imported by the spline roads that use it: every process that loads a road
+        # of any kind imports this module (to register its reader), and scipy.interpolate
+        # with scipy.spatial cost about 0.4 s of CPU to import (each campaign worker, each command).
+        from scipy.interpolate import CubicSpline
+
         self.path = path
         self.closed = bool(closed)
         pts = np.asarray(points, dtype=float)
@@ -102,6 +105,8 @@ class SplineRoad(Road):
 
     # -- set-up: dense samples, station table, KD-tree ---------------------------------
     def _build_samples(self):
+        from scipy.spatial import cKDTree
+
         coarse = np.linspace(0.0, self.u_total, max(200, 20 * self.n_points))
         radius = float(np.min(1.0 / np.maximum(np.abs(self._curvature(coarse)), 1e-12)))
         spacing = min(0.5, 0.1 * radius, self.u_total / 50.0)
