@@ -113,7 +113,8 @@ MAX_DEFAULT_METRICS = 8              # plots made when the plan names no metrics
 MAX_PANELS = 12                      # sub-plots per figure (combinations of the other axes)
 PLOT_DPI = 100
 PLOT_WIDTH_PX = 1200                 # width of a campaign plot at least, px
-INDEX_WRITE_INTERVAL = 2.0           # s between rewrites of index.csv while runs stream in
+INDEX_WRITE_INTERVAL = 2.0           # s between rewrites of index.csv while runs stream in, at least
+INDEX_WRITE_SHARE = 0.05             # of the parent's time, at most, spent rewriting it meanwhile
 EMBEDDED_ALLOWED_FAILURES = 1        # worker deaths a run survives on the embedded cluster
 # The embedded cluster's Dask settings. Its workers run one long task each and nobody
 # watches a dashboard, so Dask's periodic housekeeping is made rare: the statistical
@@ -579,8 +580,10 @@ def _worker_check(out_probe: str) -> dict:
 
 # ============================================================================ the cluster
 
-class _Cluster:
-    """A Dask client: on an existing scheduler, or on an embedded LocalCluster."""
+class CampaignCluster:
+    """A Dask client, as a context manager: on an existing scheduler (``scheduler``), on
+    ``client`` (left open), or on an embedded LocalCluster of ``workers`` processes with
+    :data:`EMBEDDED_CONFIG` (closed on exit), as :func:`run_campaign` runs them."""
 
     def __init__(self, scheduler: str | None, workers: int | None, client=None):
         self.scheduler, self.workers, self.client, self._own = scheduler, workers, client, []
@@ -727,7 +730,7 @@ def run_campaign(plan: Plan, out_dir, *, scheduler: str | None = None, workers: 
     try:
         if todo:
             t0 = time.perf_counter()
-            with _Cluster(scheduler, workers, client) as c:
+            with CampaignCluster(scheduler, workers, client) as c:
                 check_workers(c, out)
                 result.n_workers = len(c.nthreads())
                 result.cluster_s = time.perf_counter() - t0
@@ -793,7 +796,7 @@ def _stream(client, plan: Plan, todo: Sequence[Run], runs_dir: Path, result: Cam
         return in_flight
 
     bar = _Progress(len(plan.runs), len(result.reused), progress, console)
-    last_write = time.perf_counter()
+    last_write, interval = time.perf_counter(), INDEX_WRITE_INTERVAL
     in_flight = top_up(0)
     try:
         with bar:
@@ -806,13 +809,26 @@ def _stream(client, plan: Plan, todo: Sequence[Run], runs_dir: Path, result: Cam
                 result.ran.append(run.name)
                 bar.advance(run.name, record["status"] != "done")
                 in_flight = top_up(in_flight)
-                if time.perf_counter() - last_write > INDEX_WRITE_INTERVAL:
-                    result.wall_s = time.perf_counter() - t_start
-                    write_index(result.out_dir, plan, result)
+                if time.perf_counter() - last_write > interval:
+                    interval = _write_index_timed(plan, result, t_start) / INDEX_WRITE_SHARE
+                    interval = max(INDEX_WRITE_INTERVAL, interval)
                     last_write = time.perf_counter()
     finally:
         for fut in futures:
             fut.cancel()
+
+
+def _write_index_timed(plan: Plan, result: CampaignResult, t_start: float) -> float:
+    """Rewrite the index while runs stream in; returns the CPU time it took (s).
+
+    Its cost grows with the runs listed (about 0.2 ms each: 0.4 s at 2000 runs), so the
+    caller spaces the rewrites by that time over `INDEX_WRITE_SHARE`: the parent's CPU
+    is the workers' on a machine with as many cores as workers.
+    """
+    c0 = time.thread_time()
+    result.wall_s = time.perf_counter() - t_start
+    write_index(result.out_dir, plan, result)
+    return time.thread_time() - c0
 
 
 def _collect(fut, run: Run, plan: Plan) -> dict:
