@@ -12,7 +12,16 @@ embedded LocalCluster. Rows:
 - throughput 2 workers / 1 worker (x): the scaling, goal >= 1.8 on 2 cores;
 - Dask round trip per no-op task (ms): 200 trivial tasks through submit/as_completed.
 
-All wall clock on this machine at its load at the time (other processes share the cores).
+These are wall clock on this machine at its load at the time (other processes share the
+cores). Beside them, CPU seconds, which that load changes little:
+
+- worker CPU per run (s): the worker processes' CPU time over the campaign / runs (the
+  runs, the workers' event loops, each worker's imports and kernel loading on its first run);
+- parent CPU per s of stream (s/s): the campaign process (client, scheduler, nannies) while
+  the runs stream in; on 2 cores with 2 workers it is taken from the runs;
+- throughput 2 workers / 1 worker implied by CPU seconds (x): T1 / T2 on an otherwise idle
+  machine with one core per worker, T1 = the one worker's CPU (the parent has the other
+  core), T2 = max(the busier worker's CPU, (both workers' + the parent's CPU) / 2).
 """
 
 from __future__ import annotations
@@ -21,7 +30,7 @@ import os
 import tempfile
 import time
 
-from tireroad.jobs.campaign import make_plan, run_campaign
+from tireroad.jobs.campaign import CampaignCluster, make_plan, run_campaign
 
 
 SCALING_GOAL = 1.8              # runs/min on 2 workers over 1, on a 2-core machine
@@ -59,17 +68,35 @@ def _round_trip_ms(n_workers: int, n_tasks: int = 200) -> float:
         cluster.close()
 
 
+def _workers_cpu(client) -> dict[str, float]:
+    """CPU s (user + system) of each worker process so far, by worker address."""
+    return {a: t[0] + t[1] for a, t in client.run(os.times).items()}
+
+
+def _campaign(plan, workers: int):
+    """Run ``plan`` on a fresh embedded cluster of ``workers``: (result, start-up s, CPU s of
+    each worker over the campaign)."""
+    t0 = time.perf_counter()
+    with CampaignCluster(None, workers) as client, \
+            tempfile.TemporaryDirectory(prefix="tireroad-bench-campaign-") as tmp:
+        before = _workers_cpu(client)
+        start_s = time.perf_counter() - t0
+        result = run_campaign(plan, tmp, client=client, progress=False)
+        after = _workers_cpu(client)
+    return result, start_s, [after[a] - before[a] for a in after]
+
+
 def run(quick: bool = False) -> list[dict]:
     n_runs = 4 if quick else 8
     plan = _plan(n_runs)
     rows = []
-    throughput = {}
+    throughput, worker_cpu, parent_cpu = {}, {}, {}
     for workers in (1, 2):
-        with tempfile.TemporaryDirectory(prefix="tireroad-bench-campaign-") as tmp:
-            r = run_campaign(plan, tmp, workers=workers, progress=False)
+        r, start_s, worker_cpu[workers] = _campaign(plan, workers)
+        parent_cpu[workers] = r.stream_cpu_s
         done = r.count("done")
         note = f"{done}/{n_runs} rig runs done (comparison, one_point, 0.8 m over the cleat)"
-        rows.append({"case": f"cluster start-up, {workers} worker(s)", "value": r.cluster_s,
+        rows.append({"case": f"cluster start-up, {workers} worker(s)", "value": start_s,
                      "unit": "s", "note": "embedded LocalCluster, processes"})
         throughput[workers] = 60.0 * done / r.stream_s if r.stream_s else float("nan")
         rows.append({"case": f"throughput, {workers} worker(s)", "value": throughput[workers],
@@ -81,10 +108,22 @@ def run(quick: bool = False) -> list[dict]:
             rows.append({"case": "campaign overhead per run, 1 worker",
                          "value": (r.stream_s - run_walls) / n_runs, "unit": "s",
                          "note": "stream time minus the runs' own wall times, per run"})
+        rows.append({"case": f"worker CPU per run, {workers} worker(s)",
+                     "value": sum(worker_cpu[workers]) / n_runs, "unit": "s",
+                     "note": "worker processes' CPU / runs (each worker's first-run imports included)"})
+        rows.append({"case": f"parent CPU per s of stream, {workers} worker(s)",
+                     "value": r.stream_cpu_s / r.stream_s if r.stream_s else float("nan"),
+                     "unit": "s/s", "note": "client, scheduler and nannies while runs stream in"})
     ratio = throughput[2] / throughput[1]
     rows.append({"case": "throughput 2 workers / 1 worker", "value": ratio, "unit": "x",
                  "note": f"goal >= {SCALING_GOAL:g} on 2 cores: {'met' if ratio >= SCALING_GOAL else 'NOT met'} "
-                         f"({os.cpu_count()} cores here, shared)"})
+                         f"({os.cpu_count()} cores here, shared; load average {os.getloadavg()[0]:.1f})"})
+    t1 = sum(worker_cpu[1])
+    t2 = max(max(worker_cpu[2]), 0.5 * (sum(worker_cpu[2]) + parent_cpu[2]))
+    implied = t1 / t2 if t2 > 0 else float("nan")
+    rows.append({"case": "throughput 2 workers / 1 worker implied by CPU seconds", "value": implied,
+                 "unit": "x", "note": f"goal >= {SCALING_GOAL:g}: {'met' if implied >= SCALING_GOAL else 'NOT met'}"
+                         "; an idle machine, one core per worker (see the module docstring)"})
     rows.append({"case": "Dask round trip per no-op task, 1 worker", "value": _round_trip_ms(1),
                  "unit": "ms", "note": "200 tasks, submit + as_completed"})
     return rows

@@ -130,6 +130,14 @@ EMBEDDED_CONFIG = {"distributed.scheduler.worker-saturation": 1.0,
                    "distributed.admin.system-monitor.gil.enabled": False,
                    "distributed.admin.tick.interval": "1s",
                    "distributed.worker.memory.monitor-interval": "1s"}
+# Imported once by the embedded cluster's fork server, before it forks the worker processes
+# (`worker_start_method`): each worker starts with them instead of importing them for its
+# first run (about 1 CPU s a worker: Dask, numba, matplotlib and its fonts, PyBullet, the jobs).
+WORKER_PRELOAD = ("distributed", "numpy", "tireroad.jobs.campaign", "tireroad.jobs.plots",
+                  "tireroad.vehicle.rig", "tireroad.vehicle.simulation",
+                  "tireroad.roads.adams2d", "tireroad.roads.crg", "tireroad.roads.grid",
+                  "tireroad.roads.mesh", "tireroad.roads.shell", "tireroad.roads.spline",
+                  "matplotlib.backends.backend_agg", "pybullet")
 HASH_CHUNK = 1 << 20                 # bytes read at a time when hashing a file
 LABEL_UNSAFE = re.compile(r"[^A-Za-z0-9._+=-]+")
 
@@ -604,7 +612,7 @@ class CampaignCluster:
             return self.client
         n = int(self.workers or os.cpu_count() or 1)
         # One retry of a run whose worker died; held while the cluster lives.
-        config = dask.config.set(EMBEDDED_CONFIG)
+        config = dask.config.set({**EMBEDDED_CONFIG, **worker_start_method()})
         config.__enter__()
         self._own.append(_ConfigRestore(config))
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
@@ -621,6 +629,29 @@ class CampaignCluster:
             except Exception:          # closing after a dead worker may complain; nothing to keep
                 pass
         return False
+
+
+def worker_start_method() -> dict:
+    """Dask's setting for how the embedded cluster starts its worker processes: from a fork
+    server that has imported :data:`WORKER_PRELOAD` where the platform has one (Linux,
+    macOS), else Dask's default (spawn: a fresh interpreter per worker).
+
+    The fork server is a fresh interpreter of its own (started once per process, then
+    reused), so nothing of this process is forked: no threads, no PyBullet client, no EGL
+    context; it only imports modules. A worker restarted after a crash starts warm too.
+    """
+    import multiprocessing
+
+    import dask
+    from distributed.utils import get_mp_context
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return {}
+    setting = {"distributed.worker.multiprocessing-method": "forkserver"}
+    with dask.config.set(setting):
+        ctx = get_mp_context()         # Dask sets its own preload list on its first call
+    ctx.set_forkserver_preload(list(WORKER_PRELOAD))   # read when the server starts
+    return setting
 
 
 class _ConfigRestore:
@@ -666,6 +697,9 @@ class CampaignResult:
     wall_s : float, s — the whole invocation, cluster start-up included
     cluster_s : float, s — starting (or connecting to) the cluster
     stream_s : float, s — from the first submit to the last result
+    stream_cpu_s : float, s — CPU time of this process (client, and on the embedded
+        cluster its scheduler and nannies) over the same span: taken from the runs where
+        the machine has no more cores than workers
     n_workers : int
     """
 
@@ -676,6 +710,7 @@ class CampaignResult:
     wall_s: float = 0.0
     cluster_s: float = 0.0
     stream_s: float = 0.0
+    stream_cpu_s: float = 0.0
     n_workers: int = 0
 
     def count(self, status: str) -> int:
@@ -734,11 +769,12 @@ def run_campaign(plan: Plan, out_dir, *, scheduler: str | None = None, workers: 
                 check_workers(c, out)
                 result.n_workers = len(c.nthreads())
                 result.cluster_s = time.perf_counter() - t0
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 try:
                     _stream(c, plan, todo, runs_dir, result, progress, console, t_start)
                 finally:
                     result.stream_s = time.perf_counter() - t0
+                    result.stream_cpu_s = time.process_time() - c0
     finally:
         result.wall_s = time.perf_counter() - t_start
         write_index(out, plan, result)
