@@ -8,6 +8,7 @@ depends on what else the machine runs).
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import subprocess
 import sys
@@ -39,6 +40,26 @@ def _main_thread_cpu() -> float:
 
 def _worker_settings() -> dict:
     return {k: dask.config.get(k) for k in campaign.EMBEDDED_CONFIG}
+
+
+def _worker_start() -> dict:
+    """What a worker process had done before its first task: its CPU s, modules imported."""
+    t = os.times()
+    return {"cpu_s": t.user + t.system,
+            "modules": [m for m in campaign.WORKER_PRELOAD if m in sys.modules]}
+
+
+@pytest.mark.skipif("forkserver" not in multiprocessing.get_all_start_methods(),
+                    reason="no fork server on this platform: workers are spawned")
+def test_embedded_workers_start_with_the_jobs_modules_imported():
+    """Forked from the fork server that imported them once: a spawned worker spends about
+    0.7 CPU s importing Dask alone, and its first run about 1.3 s more importing the rest."""
+    with CampaignCluster(None, 2) as client:
+        starts = client.run(_worker_start)
+    assert len(starts) == 2
+    for s in starts.values():
+        assert s["modules"] == list(campaign.WORKER_PRELOAD)
+        assert 0.0 < s["cpu_s"] < 0.3, s["cpu_s"]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")

@@ -34,8 +34,16 @@ on a filesystem the workers share, and the workers must have tireroad installed:
 are checked before anything is submitted). Workers with Dask's defaults do (daemonic
 processes, several threads): a run is the unit of parallelism, and a comparison run does
 its methods one after another in the worker's process (`tireroad.jobs.comparison.methods_inline`).
+The embedded cluster is set for runs that each keep a worker busy (:data:`EMBEDDED_CONFIG`:
+Dask's profiler, monitors and health checks made rare, no dashboard) and starts its
+workers from a fork server that has imported the jobs' modules once (:data:`WORKER_PRELOAD`):
+on a machine with as many cores as workers, whatever the parent process or a worker's
+event loop spends is taken from the runs.
 Results stream back as runs finish, with a progress bar; ``index.csv`` and
-``summary.json`` list every run with its status, wall time and headline numbers;
+``summary.json`` list every run with its status, wall time and headline numbers
+(rewritten while runs stream in, at intervals of :data:`INDEX_WRITE_INTERVAL` s or more,
+so that the rewrites, which grow with the runs, take at most :data:`INDEX_WRITE_SHARE` of the
+parent's time);
 ``plots/`` holds the comparison plots; ``report.md`` shows them, with the runs' suspect results (the jobs' plausibility monitor, `tireroad.vehicle.monitor`).
 
 Restart and faults
@@ -132,11 +140,13 @@ EMBEDDED_CONFIG = {"distributed.scheduler.worker-saturation": 1.0,
                    "distributed.worker.memory.monitor-interval": "1s"}
 # Imported once by the embedded cluster's fork server, before it forks the worker processes
 # (`worker_start_method`): each worker starts with them instead of importing them for its
-# first run (about 1 CPU s a worker: Dask, numba, matplotlib and its fonts, PyBullet, the jobs).
+# first run (about 1.3 CPU s a worker: Dask, numba and what it imports when it loads its first
+# kernel, matplotlib and its fonts, PyBullet, the jobs). A name that does not import is skipped.
 WORKER_PRELOAD = ("distributed", "numpy", "tireroad.jobs.campaign", "tireroad.jobs.plots",
                   "tireroad.vehicle.rig", "tireroad.vehicle.simulation",
                   "tireroad.roads.adams2d", "tireroad.roads.crg", "tireroad.roads.grid",
                   "tireroad.roads.mesh", "tireroad.roads.shell", "tireroad.roads.spline",
+                  "numba.np.arraymath", "numba.core.inline_closurecall", "scipy.linalg",
                   "matplotlib.backends.backend_agg", "pybullet")
 HASH_CHUNK = 1 << 20                 # bytes read at a time when hashing a file
 LABEL_UNSAFE = re.compile(r"[^A-Za-z0-9._+=-]+")
