@@ -5,7 +5,9 @@ The runs are the contact-method comparison on the tire rig (one-point contact) o
 two PNGs, CSVs). Each worker count runs the same plan into a fresh folder on a fresh
 embedded LocalCluster. Rows:
 
-- cluster start-up (s): LocalCluster of N worker processes until the first task can run;
+- cluster start-up (s): LocalCluster of N worker processes until the first task can run
+  (the 1-worker cluster, the first in the process, also starts the fork server that imports
+  the jobs' modules for every worker: `tireroad.jobs.campaign.worker_start_method`);
 - throughput (runs/min): runs / (wall time from first submit to last result);
 - campaign overhead per run (s): with 1 worker, (stream time - sum of the runs' own wall
   times) / runs — submit, scheduling, output hashing, marker, result transfer;
@@ -97,7 +99,9 @@ def run(quick: bool = False) -> list[dict]:
         done = r.count("done")
         note = f"{done}/{n_runs} rig runs done (comparison, one_point, 0.8 m over the cleat)"
         rows.append({"case": f"cluster start-up, {workers} worker(s)", "value": start_s,
-                     "unit": "s", "note": "embedded LocalCluster, processes"})
+                     "unit": "s", "note": "embedded LocalCluster, processes" + (
+                         "; starts the fork server (its imports, once per process)" if workers == 1
+                         else "; forked from the running fork server")})
         throughput[workers] = 60.0 * done / r.stream_s if r.stream_s else float("nan")
         rows.append({"case": f"throughput, {workers} worker(s)", "value": throughput[workers],
                      "unit": "runs/min", "note": note + "; start-up excluded"})

@@ -849,12 +849,12 @@ def _stream(client, plan: Plan, todo: Sequence[Run], runs_dir: Path, result: Cam
             for fut in stream:
                 in_flight -= 1
                 run = futures.pop(fut)
+                in_flight = top_up(in_flight)     # the next run first: its worker is idle
                 record = _collect(fut, run, plan)
                 record["source"] = "ran"
                 result.records[run.name] = record
                 result.ran.append(run.name)
                 bar.advance(run.name, record["status"] != "done")
-                in_flight = top_up(in_flight)
                 if time.perf_counter() - last_write > interval:
                     interval = _write_index_timed(plan, result, t_start) / INDEX_WRITE_SHARE
                     interval = max(INDEX_WRITE_INTERVAL, interval)
