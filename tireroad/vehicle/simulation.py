@@ -43,14 +43,17 @@ import numpy as np
 
 from tireroad.formats.channels import ChannelWriter
 from tireroad.contact import make_contact
+from tireroad.contact.fused import method_record
+from tireroad.roads.compiled import record_of
 from tireroad.vehicle.driver import Controls, Driver, DriverInput, Maneuver, Powertrain, ackermann_angles, make_maneuver
 from tireroad.errors import SimulationError
 from tireroad.tire.fiala import Fiala, TransientState, non_finite_input_error
 from tireroad.vehicle.monitor import Monitor
 from tireroad.vehicle.multibody import ChassisState, MultibodyVehicle
 from tireroad.tire.properties import TirePlausibilityWarning, damping_message
-from tireroad.vehicle.kernels import (contact_kinematics, cross, dot, spin_torques, suspension_forces,  # noqa: F401
-                                      tire_loads_to_world, tire_step, unit, wheel_centre_loads, wheel_channels)
+from tireroad.vehicle.kernels import (contact_kinematics, contact_tire_step, cross, dot, spin_torques,  # noqa: F401
+                                      suspension_forces, tire_loads_to_world, tire_step, unit, wheel_centre_loads,
+                                      wheel_channels)
 from tireroad.formats.channels import CORNERS, WHEEL_LOAD_UNITS, WHEEL_LOADS
 from tireroad.vehicle.model import Vehicle
 
@@ -70,6 +73,7 @@ class TireGroup:
     fiala: Fiala
     contact: object
     state: object
+    record: object = None       # the contact method's record (`tireroad.contact.fused`), or None
 
 
 @dataclass
@@ -560,6 +564,7 @@ class Simulation:
         self.start = tuple(float(v) for v in start)
         self.path = path
         self.initial_pose()          # a start off the road: refused before any client or file exists
+        self._road_record = record_of(road)
         self.groups = self._tire_groups(contact, contact_options or {})
         steady = any(not g.fiala.tire.transient for g in self.groups)
         self._implicit = (ImplicitSlip(*chassis_mobility(vehicle), vehicle.corner_axle("wheel_spin_inertia"))
@@ -570,6 +575,7 @@ class Simulation:
         self.driver = Driver(maneuver, vehicle, *self.start, path=path)
         self.warnings: list[str] = self._circle_warnings()
         self.powertrain = Powertrain(vehicle)
+        self._power = self.powertrain.kernel_constants()
         self.record_every = record_every
         names, units = channel_layout()
         self.writer = None if channels is False else ChannelWriter(names, units, path=channels,
@@ -624,8 +630,9 @@ class Simulation:
         for path, idx in groups.items():
             tire = tires[idx[0]]
             fiala = Fiala(tire)
-            out.append(TireGroup(np.array(idx), fiala, make_contact(contact, tire, **options),
-                                 fiala.new_state(len(idx))))
+            method = make_contact(contact, tire, **options)
+            record = method_record(method) if self._road_record is not None else None
+            out.append(TireGroup(np.array(idx), fiala, method, fiala.new_state(len(idx)), record))
         return out
 
     def _setup_suspension(self) -> None:
@@ -696,6 +703,10 @@ class Simulation:
         wheel channels of the step's row and with ``check`` runs the plausibility monitor's
         checks (reported by `_monitor`). Else the separate functions below.
         """
+        if drive is None and self._one_call():
+            loads = self._contact_tire_loads(ws, 0.0, 0.0, False, row, check)[0]
+            if loads is not None:
+                return loads
         point, normal, pen, mu, in_contact, on_road, clamped = self._patches(ws)
         if self._fused is not None:
             return self._fused_loads(ws, point, normal, pen, mu, in_contact, on_road, clamped, drive, brake, row,
@@ -716,6 +727,39 @@ class Simulation:
             f.starts, f.u, f.v, self.tire_time, self.dt, implicit, h.memory if valid else f.prev, valid,
             f.mobility, drive, brake, ws.steer, record, row if record else f.row,
             self.monitor if check else None, clamped)
+        return self._step_loads(which, index, value, basis, world, sca, touching, fresh, point, normal, mu,
+                                on_road, clamped, ws, implicit, check)
+
+    def _one_call(self) -> bool:
+        """Whether a step is one compiled call (`contact_tire_step`): the compiled step, one
+        contact method for all wheels, and records of the road and the method."""
+        return self._fused is not None and len(self.groups) == 1 and self.groups[0].record is not None
+
+    def _contact_tire_loads(self, ws, drive_total, brake_total, implicit, row, check):
+        """The step's (`StepLoads`, drive torques (4,)) from the driver's total torques in one
+        compiled call (`contact_tire_step`); ``implicit`` (a step, not a look, with
+        steady-state tires): the slip forces implicit in the torques. (None, None) where the
+        contact method refuses the inputs (the caller's path then raises)."""
+        f, h = self._fused, self._implicit
+        valid = implicit and h.memory is not None
+        record = row is not None
+        patch, step, (drive, _) = contact_tire_step(
+            self._road_record, self.groups[0].record, ws.centers, ws.spin_axes, ws.velocities, ws.carrier_rates,
+            ws.omega, ws.travel, ws.travel_rate, f.suspension, f.fk, f.ik, f.transient, f.smoothing, f.starts,
+            f.u, f.v, self.tire_time, self.dt, implicit, h.memory if valid else f.prev, valid, f.mobility,
+            drive_total, brake_total, *self._power, ws.steer, record, row if record else f.row,
+            self.monitor if check else None)
+        ok, point, normal, _, _, mu, _, _, _, on_road, clamped, _ = patch
+        if not ok:
+            return None, None
+        which, index, group, value, basis, world, sca, touching, fresh = step
+        return self._step_loads(which, index, value, basis, world, sca, touching, fresh, point, normal, mu,
+                                on_road, clamped, ws, implicit, check), drive
+
+    def _step_loads(self, which, index, value, basis, world, sca, touching, fresh, point, normal, mu, on_road,
+                    clamped, ws, implicit, check) -> StepLoads:
+        """`StepLoads` of a compiled step's answer (its non-finite Fiala input raised)."""
+        h = self._implicit
         self._fresh = fresh if check else None
         if which >= 0:
             raise non_finite_input_error(which, index, value)
@@ -899,15 +943,21 @@ class Simulation:
         if controls is None:
             obs = DriverInput(self.t, pos[0], pos[1], yaw, speed_fwd)
             controls = self.driver.control(obs, self.dt)
-        drive = self.powertrain.drive(controls.drive_torque, ws.omega)
-        brake = self.powertrain.brake(controls.brake_torque)
         recording = record and self.writer is not None and self.steps % self.record_every == 0
         row = (self.writer.next_row()[CHASSIS_COLUMNS:].reshape(17, 4)
                if recording and self._fused is not None else None)
-        if self._implicit is None:
-            loads = self.tire_loads(ws, row=row, check=record)
-        else:
-            loads = self.tire_loads(ws, drive, brake, row=row, check=record)
+        loads = None
+        if self._one_call():
+            loads, drive = self._contact_tire_loads(ws, controls.drive_torque, controls.brake_torque,
+                                                    self._implicit is not None, row, record)
+            brake = None                  # the compiled step ran the monitor: `_monitor` reports only
+        if loads is None:
+            drive = self.powertrain.drive(controls.drive_torque, ws.omega)
+            brake = self.powertrain.brake(controls.brake_torque)
+            if self._implicit is None:
+                loads = self.tire_loads(ws, row=row, check=record)
+            else:
+                loads = self.tire_loads(ws, drive, brake, row=row, check=record)
         mb.apply_wheel_loads(loads.force, loads.point, loads.moment)
         if self._fused is None:
             self.suspension_force = suspension_forces(ws.travel, ws.travel_rate, *self._suspension)
