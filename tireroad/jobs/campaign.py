@@ -140,7 +140,7 @@ EMBEDDED_CONFIG = {"distributed.scheduler.worker-saturation": 1.0,
                    "distributed.worker.memory.monitor-interval": "1s"}
 # Imported once by the embedded cluster's fork server, before it forks the worker processes
 # (`worker_start_method`): each worker starts with them instead of importing them for its
-# first run (about 1.3 CPU s a worker: Dask, numba and what it imports when it loads its first
+# first run (about 1.5 CPU s a worker: Dask, numba and what it imports when it loads its first
 # kernel, matplotlib and its fonts, PyBullet, the jobs). A name that does not import is skipped.
 WORKER_PRELOAD = ("distributed", "numpy", "tireroad.jobs.campaign", "tireroad.jobs.plots",
                   "tireroad.vehicle.rig", "tireroad.vehicle.simulation",
