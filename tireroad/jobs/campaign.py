@@ -34,8 +34,16 @@ on a filesystem the workers share, and the workers must have tireroad installed:
 are checked before anything is submitted). Workers with Dask's defaults do (daemonic
 processes, several threads): a run is the unit of parallelism, and a comparison run does
 its methods one after another in the worker's process (`tireroad.jobs.comparison.methods_inline`).
+The embedded cluster is set for runs that each keep a worker busy (:data:`EMBEDDED_CONFIG`:
+Dask's profiler, monitors and health checks made rare, no dashboard) and starts its
+workers from a fork server that has imported the jobs' modules once (:data:`WORKER_PRELOAD`):
+on a machine with as many cores as workers, whatever the parent process or a worker's
+event loop spends is taken from the runs.
 Results stream back as runs finish, with a progress bar; ``index.csv`` and
-``summary.json`` list every run with its status, wall time and headline numbers;
+``summary.json`` list every run with its status, wall time and headline numbers
+(rewritten while runs stream in, at intervals of :data:`INDEX_WRITE_INTERVAL` s or more,
+so that the rewrites, which grow with the runs, take at most :data:`INDEX_WRITE_SHARE` of the
+parent's time);
 ``plots/`` holds the comparison plots; ``report.md`` shows them, with the runs' suspect results (the jobs' plausibility monitor, `tireroad.vehicle.monitor`).
 
 Restart and faults
@@ -113,10 +121,33 @@ MAX_DEFAULT_METRICS = 8              # plots made when the plan names no metrics
 MAX_PANELS = 12                      # sub-plots per figure (combinations of the other axes)
 PLOT_DPI = 100
 PLOT_WIDTH_PX = 1200                 # width of a campaign plot at least, px
-INDEX_WRITE_INTERVAL = 2.0           # s between rewrites of index.csv while runs stream in
+INDEX_WRITE_INTERVAL = 2.0           # s between rewrites of index.csv while runs stream in, at least
+INDEX_WRITE_SHARE = 0.05             # of the parent's time, at most, spent rewriting it meanwhile
 EMBEDDED_ALLOWED_FAILURES = 1        # worker deaths a run survives on the embedded cluster
+# The embedded cluster's Dask settings. Its workers run one long task each and nobody
+# watches a dashboard, so Dask's periodic housekeeping is made rare: the statistical
+# profiler (a stack sample of the running task every 10 ms), the system and GIL monitors,
+# the event-loop health tick and the memory checks. Left at Dask's defaults they cost the
+# parent (scheduler, nannies) about 0.04 CPU s per s and every worker about 0.03, taken
+# from the runs on a machine with as many cores as workers; set so, below 0.01 together.
 EMBEDDED_CONFIG = {"distributed.scheduler.worker-saturation": 1.0,
-                   "distributed.scheduler.allowed-failures": EMBEDDED_ALLOWED_FAILURES}
+                   "distributed.scheduler.allowed-failures": EMBEDDED_ALLOWED_FAILURES,
+                   "distributed.scheduler.work-stealing": False,  # one run per worker: nothing to steal
+                   "distributed.worker.profile.enabled": False,
+                   "distributed.admin.system-monitor.interval": "2s",
+                   "distributed.admin.system-monitor.gil.enabled": False,
+                   "distributed.admin.tick.interval": "1s",
+                   "distributed.worker.memory.monitor-interval": "1s"}
+# Imported once by the embedded cluster's fork server, before it forks the worker processes
+# (`worker_start_method`): each worker starts with them instead of importing them for its
+# first run (about 1.5 CPU s a worker: Dask, numba and what it imports when it loads its first
+# kernel, matplotlib and its fonts, PyBullet, the jobs). A name that does not import is skipped.
+WORKER_PRELOAD = ("distributed", "numpy", "tireroad.jobs.campaign", "tireroad.jobs.plots",
+                  "tireroad.vehicle.rig", "tireroad.vehicle.simulation",
+                  "tireroad.roads.adams2d", "tireroad.roads.crg", "tireroad.roads.grid",
+                  "tireroad.roads.mesh", "tireroad.roads.shell", "tireroad.roads.spline",
+                  "numba.np.arraymath", "numba.core.inline_closurecall", "scipy.linalg",
+                  "matplotlib.backends.backend_agg", "pybullet")
 HASH_CHUNK = 1 << 20                 # bytes read at a time when hashing a file
 LABEL_UNSAFE = re.compile(r"[^A-Za-z0-9._+=-]+")
 
@@ -567,8 +598,10 @@ def _worker_check(out_probe: str) -> dict:
 
 # ============================================================================ the cluster
 
-class _Cluster:
-    """A Dask client: on an existing scheduler, or on an embedded LocalCluster."""
+class CampaignCluster:
+    """A Dask client, as a context manager: on an existing scheduler (``scheduler``), on
+    ``client`` (left open), or on an embedded LocalCluster of ``workers`` processes with
+    :data:`EMBEDDED_CONFIG` (closed on exit), as :func:`run_campaign` runs them."""
 
     def __init__(self, scheduler: str | None, workers: int | None, client=None):
         self.scheduler, self.workers, self.client, self._own = scheduler, workers, client, []
@@ -589,11 +622,11 @@ class _Cluster:
             return self.client
         n = int(self.workers or os.cpu_count() or 1)
         # One retry of a run whose worker died; held while the cluster lives.
-        config = dask.config.set(EMBEDDED_CONFIG)
+        config = dask.config.set({**EMBEDDED_CONFIG, **worker_start_method()})
         config.__enter__()
         self._own.append(_ConfigRestore(config))
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=50)
+                               dashboard_address=None, silence_logs=50)
         self._own.append(cluster)
         self.client = Client(cluster)
         self._own.append(self.client)
@@ -606,6 +639,29 @@ class _Cluster:
             except Exception:          # closing after a dead worker may complain; nothing to keep
                 pass
         return False
+
+
+def worker_start_method() -> dict:
+    """Dask's setting for how the embedded cluster starts its worker processes: from a fork
+    server that has imported :data:`WORKER_PRELOAD` where the platform has one (Linux,
+    macOS), else Dask's default (spawn: a fresh interpreter per worker).
+
+    The fork server is a fresh interpreter of its own (started once per process, then
+    reused), so nothing of this process is forked: no threads, no PyBullet client, no EGL
+    context; it only imports modules. A worker restarted after a crash starts warm too.
+    """
+    import multiprocessing
+
+    import dask
+    from distributed.utils import get_mp_context
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return {}
+    setting = {"distributed.worker.multiprocessing-method": "forkserver"}
+    with dask.config.set(setting):
+        ctx = get_mp_context()         # Dask sets its own preload list on its first call
+    ctx.set_forkserver_preload(list(WORKER_PRELOAD))   # read when the server starts
+    return setting
 
 
 class _ConfigRestore:
@@ -651,6 +707,9 @@ class CampaignResult:
     wall_s : float, s — the whole invocation, cluster start-up included
     cluster_s : float, s — starting (or connecting to) the cluster
     stream_s : float, s — from the first submit to the last result
+    stream_cpu_s : float, s — CPU time of this process (client, and on the embedded
+        cluster its scheduler and nannies) over the same span: taken from the runs where
+        the machine has no more cores than workers
     n_workers : int
     """
 
@@ -661,6 +720,7 @@ class CampaignResult:
     wall_s: float = 0.0
     cluster_s: float = 0.0
     stream_s: float = 0.0
+    stream_cpu_s: float = 0.0
     n_workers: int = 0
 
     def count(self, status: str) -> int:
@@ -715,15 +775,16 @@ def run_campaign(plan: Plan, out_dir, *, scheduler: str | None = None, workers: 
     try:
         if todo:
             t0 = time.perf_counter()
-            with _Cluster(scheduler, workers, client) as c:
+            with CampaignCluster(scheduler, workers, client) as c:
                 check_workers(c, out)
                 result.n_workers = len(c.nthreads())
                 result.cluster_s = time.perf_counter() - t0
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 try:
                     _stream(c, plan, todo, runs_dir, result, progress, console, t_start)
                 finally:
                     result.stream_s = time.perf_counter() - t0
+                    result.stream_cpu_s = time.process_time() - c0
     finally:
         result.wall_s = time.perf_counter() - t_start
         write_index(out, plan, result)
@@ -781,26 +842,39 @@ def _stream(client, plan: Plan, todo: Sequence[Run], runs_dir: Path, result: Cam
         return in_flight
 
     bar = _Progress(len(plan.runs), len(result.reused), progress, console)
-    last_write = time.perf_counter()
+    last_write, interval = time.perf_counter(), INDEX_WRITE_INTERVAL
     in_flight = top_up(0)
     try:
         with bar:
             for fut in stream:
                 in_flight -= 1
                 run = futures.pop(fut)
+                in_flight = top_up(in_flight)     # the next run first: its worker is idle
                 record = _collect(fut, run, plan)
                 record["source"] = "ran"
                 result.records[run.name] = record
                 result.ran.append(run.name)
                 bar.advance(run.name, record["status"] != "done")
-                in_flight = top_up(in_flight)
-                if time.perf_counter() - last_write > INDEX_WRITE_INTERVAL:
-                    result.wall_s = time.perf_counter() - t_start
-                    write_index(result.out_dir, plan, result)
+                if time.perf_counter() - last_write > interval:
+                    interval = _write_index_timed(plan, result, t_start) / INDEX_WRITE_SHARE
+                    interval = max(INDEX_WRITE_INTERVAL, interval)
                     last_write = time.perf_counter()
     finally:
         for fut in futures:
             fut.cancel()
+
+
+def _write_index_timed(plan: Plan, result: CampaignResult, t_start: float) -> float:
+    """Rewrite the index while runs stream in; returns the CPU time it took (s).
+
+    Its cost grows with the runs listed (about 0.2 ms each: 0.4 s at 2000 runs), so the
+    caller spaces the rewrites by that time over `INDEX_WRITE_SHARE`: the parent's CPU
+    is the workers' on a machine with as many cores as workers.
+    """
+    c0 = time.thread_time()
+    result.wall_s = time.perf_counter() - t_start
+    write_index(result.out_dir, plan, result)
+    return time.thread_time() - c0
 
 
 def _collect(fut, run: Run, plan: Plan) -> dict:
