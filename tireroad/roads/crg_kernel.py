@@ -50,7 +50,13 @@ at (u, v)), friction 1. The kernels run as plain Python when numba is missing
 Speed (numba): calls between compiled functions that pass arrays cost tens of
 nanoseconds each (reference counting), more than a point's arithmetic, so the hot
 loops (`crg_xy_to_uv`, the in-core path of `crg_query_kernel`) are written flat; the
-faithful per-point cores (`_z_at`, `_index_v`, `_pk_at`) serve the rest.
+faithful per-point cores (`_z_at`, `_index_v`, `_pk_at`) serve the rest. In the hot
+loops the scalars and table rows are read into locals once per call, what is the same
+for every point is tabulated at load (`search_directions`), and the four difference
+heights of a point are no searches: they are taken at u +- h_u, v +- h_v of the centre's
+(u, v), mostly from the centre's cell. A curved query costs more than a straight one by
+the search (three walk steps, the interpolation's division, the history) and the
+banking terms; the rest is the grid's arithmetic.
 """
 
 from __future__ import annotations
@@ -81,7 +87,7 @@ MAX_BORDER_ERROR = 1.0e-8         # m, OpenCRG's tolerance at the v border of un
  F_SMOOTH_BEGIN, F_SMOOTH_END, F_SEARCH_CLOSED, F_FAST, F_STRAIGHT) = range(14)
 # Rows of `CrgTables.line`
 (L_X, L_Y, L_PHI, L_REFZ, L_BANK, L_PK_PHI, L_PK_COS, L_PK_SIN, L_PK_CURV, L_INV_LEN, L_INV_TA,
- L_INV_TB) = range(12)
+ L_INV_TB, L_FWD_X, L_FWD_Y, L_BACK_X, L_BACK_Y, L_SEG_X, L_SEG_Y) = range(18)
 
 
 @dataclass
@@ -95,13 +101,14 @@ class CrgTables:
     v : ndarray (2, nv)
         Long-section positions (m) and the reciprocal width of the cell that starts at
         each (1/m; the last unused).
-    line : ndarray (12, nu)
+    line : ndarray (18, nu)
         Reference line per cross section (rows ``L_*``): x (m), y (m), heading of the
         segment that starts there (rad, OpenCRG's phi channel), elevation (m), banking
         (m/m); then per u cell what OpenCRG's heading and curvature evaluation answers
         there (heading, its cosine and sine, curvature of the reference line in 1/m);
         then per search interval the reciprocals of the x-y search's segment length and
-        of its two interpolation denominators (`search_reciprocals`).
+        of its two interpolation denominators (`search_reciprocals`) and the differences
+        of reference points its walks take (`search_directions`, m).
     par, flags : ndarray
         Scalars (index names ``P_*``, ``F_*`` of this module).
     vbin : ndarray (int64)
@@ -185,7 +192,8 @@ class CrgTables:
         flags[F_STRAIGHT] = not closed[1] and straight_line(g.x, g.y, g.u, par)
         pk_phi, pk_curv = heading_curvature(g.x, g.y, phi, du, par[P_PHI_FIRST], par[P_PHI_LAST])
         line = np.ascontiguousarray(np.vstack([g.x, g.y, phi, g.ref_z, g.bank, pk_phi, np.cos(pk_phi),
-                                               np.sin(pk_phi), pk_curv, *search_reciprocals(g.x, g.y)]),
+                                               np.sin(pk_phi), pk_curv, *search_reciprocals(g.x, g.y),
+                                               *search_directions(g.x, g.y)]),
                                     dtype=float)
         with np.errstate(divide="ignore"):
             vgrid = np.vstack([g.v, np.append(1.0 / np.diff(g.v), np.nan)])
@@ -288,6 +296,24 @@ def search_reciprocals(x, y):
     with np.errstate(divide="ignore", invalid="ignore"):
         rows = [1.0 / np.sqrt(x2x1 * x2x1 + y2y1 * y2y1), 1.0 / (x2x0 * x2x1 + y2y0 * y2y1),
                 1.0 / (x3x1 * x2x1 + y3y1 * y2y1)]
+    return [np.append(np.nan, r) for r in rows]
+
+
+def search_directions(x, y):
+    """Per reference point i the differences of reference points that crgEvalxy2uv.c's
+    walks and answer take at i (m; indices clipped to the line as there): the forward
+    walk's normal direction P_(i+1) - P_(i-1) (also the answer's P_(i+1) - P_(i-1)), the
+    backward walk's P_i - P_(i-2) and the segment P_i - P_(i-1), x rows then y rows.
+
+    A difference of two doubles tabulated is the same double as computed in the loop, so
+    the search answers the same bits with two loads where it took four and a subtraction.
+    Entry 0 is unused (the search's index is >= 1).
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    nu = len(x)
+    i = np.arange(1, nu)
+    im2, nxt = np.maximum(i - 2, 0), np.minimum(i + 1, nu - 1)
+    rows = [x[nxt] - x[i - 1], y[nxt] - y[i - 1], x[i] - x[im2], y[i] - y[im2], x[i] - x[i - 1], y[i] - y[i - 1]]
     return [np.append(np.nan, r) for r in rows]
 
 
@@ -645,6 +671,19 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
     # when a newer entry is pushed and at the end): no round trip through memory per point
     used, head = hist_state[0], hist_state[1]
     hx0, hy0, hi0 = hist_x[head], hist_y[head], hist_index[head]
+    # the rows the walks read, as 1-D views; the reference points' differences tabulated
+    # (`search_directions`: the same doubles)
+    lx, ly = line[L_X], line[L_Y]
+    fwd_x, fwd_y, back_x, back_y = line[L_FWD_X], line[L_FWD_Y], line[L_BACK_X], line[L_BACK_Y]
+    seg_x, seg_y = line[L_SEG_X], line[L_SEG_Y]
+    inv_len, inv_ta, inv_tb = line[L_INV_LEN], line[L_INV_TA], line[L_INV_TB]
+    # the scalars in locals: read once, not after each store of the loop (which, to the
+    # compiler, might have changed ``par``)
+    u0, u1, du_cell = par[P_U0], par[P_U1], par[P_DU]
+    wrap_closed = flags[F_SEARCH_CLOSED] != 0 and closed
+    lo_u, hi_u = (par[P_CLOSE_MAX], par[P_CLOSE_MIN]) if wrap_closed else (u0, u1)
+    xf, yf, cf, sf = par[P_X_FIRST], par[P_Y_FIRST], par[P_COS_FIRST], par[P_SIN_FIRST]
+    xl, yl, cl, sl = par[P_X_LAST], par[P_Y_LAST], par[P_COS_LAST], par[P_SIN_LAST]
     for p in range(n):
         px, py = x[p], y[p]
         if not (math.isfinite(px) and math.isfinite(py)):
@@ -652,7 +691,7 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
             continue
         if straight:                                  # the projection (`straight_line`), no history
             dx, dy = px - ux0, py - uy0
-            uo[p], vo[p] = par[P_U0] + dx * tx + dy * ty, dy * tx - dx * ty
+            uo[p], vo[p] = u0 + dx * tx + dy * ty, dy * tx - dx * ty
             continue
         use_hist, index = False, 0
         if used > 0:
@@ -687,9 +726,7 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
         t_prod = 0.0
         wraps = 0
         while True:                                   # forward while P is ahead of the normal at `index`
-            nxt = index + 1 if index + 1 < nu else nu - 1
-            prod = ((px - line[0, index]) * (line[0, nxt] - line[0, index - 1])
-                    + (py - line[1, index]) * (line[1, nxt] - line[1, index - 1]))
+            prod = (px - lx[index]) * fwd_x[index] + (py - ly[index]) * fwd_y[index]
             if prod > 0.0:
                 if index < nu - 1:
                     index += 1
@@ -711,12 +748,8 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
             uo[p], vo[p] = math.nan, math.nan
             continue
         while True:                                   # back while P is behind the normal at index - 1
-            im2 = index - 2 if index > 1 else 0
-            x0, x1, x2 = line[0, im2], line[0, index - 1], line[0, index]
-            y0, y1, y2 = line[1, im2], line[1, index - 1], line[1, index]
-            xxx1, x2x0 = px - x1, x2 - x0
-            yyy1, y2y0 = py - y1, y2 - y0
-            prod = xxx1 * x2x0 + yyy1 * y2y0
+            xxx1, yyy1 = px - lx[index - 1], py - ly[index - 1]
+            prod = xxx1 * back_x[index] + yyy1 * back_y[index]
             if prod < 0.0:
                 if index > 1:
                     index -= 1
@@ -733,31 +766,24 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
                     break
             else:
                 break
-        x2x1, y2y1 = x2 - x1, y2 - y1
-        v = (x2x1 * yyy1 - y2y1 * xxx1) * line[L_INV_LEN, index]
+        v = (seg_x[index] * yyy1 - seg_y[index] * xxx1) * inv_len[index]
         nxt = index + 1
         if nxt >= nu:
             nxt = nu - 1
-        x3x1, y3y1 = line[0, nxt] - x1, line[1, nxt] - y1
-        x2xx, y2yy = x2 - px, y2 - py
-        ta = prod * line[L_INV_TA, index]
-        tb = (x3x1 * x2xx + y3y1 * y2yy) * line[L_INV_TB, index]
-        du = ta / (ta + tb) * par[P_DU]
-        u = (index - 1) * par[P_DU] + du + par[P_U0]
-        if flags[F_SEARCH_CLOSED] and closed:             # past the closed range: from the other end
-            extrapolate_first, extrapolate_last = u > par[P_CLOSE_MAX], u < par[P_CLOSE_MIN]
-        else:
-            extrapolate_first, extrapolate_last = u < par[P_U0], u > par[P_U1]
-        if extrapolate_first:
-            dx1, dy1 = px - par[P_X_FIRST], py - par[P_Y_FIRST]
-            c, s = par[P_COS_FIRST], par[P_SIN_FIRST]
-            u = par[P_U0] + dx1 * c + dy1 * s
-            v = dy1 * c - dx1 * s
-        elif extrapolate_last:
-            dx1, dy1 = px - par[P_X_LAST], py - par[P_Y_LAST]
-            c, s = par[P_COS_LAST], par[P_SIN_LAST]
-            u = par[P_U1] + dx1 * c + dy1 * s
-            v = dy1 * c - dx1 * s
+        ta = prod * inv_ta[index]
+        tb = (fwd_x[index] * (lx[index] - px) + fwd_y[index] * (ly[index] - py)) * inv_tb[index]
+        du = ta / (ta + tb) * du_cell
+        u = (index - 1) * du_cell + du + u0
+        # past either end: extrapolated along the end's heading (past the closed range of a
+        # closed line's search: from the other end, `lo_u` > `hi_u` then)
+        if (u > lo_u) if wrap_closed else (u < lo_u):
+            dx1, dy1 = px - xf, py - yf
+            u = u0 + dx1 * cf + dy1 * sf
+            v = dy1 * cf - dx1 * sf
+        elif (u < hi_u) if wrap_closed else (u > hi_u):
+            dx1, dy1 = px - xl, py - yl
+            u = u1 + dx1 * cl + dy1 * sl
+            v = dy1 * cl - dx1 * sl
         if size > 1:                                  # a new newest entry, unless the newest has this segment
             if used == 0 or hi0 != nxt:
                 if used > 0:
@@ -810,6 +836,19 @@ def _core_z(u, v, z, vgrid, line, par, vbin, nu, nv, even, bank_on):
 
 
 @jit.kernel
+def _stretch(curv, v):
+    """1 / (1 - kappa v): the along-line slope per du of a u step at v (m) on a reference
+    line of curvature ``curv`` (1/m); 1 on a straight one.
+
+    `crg_query_kernel` takes it per point as soon as the u cell is known and multiplies the
+    slope by it, off the chain of the height's arithmetic (the slope divided by 1 - kappa v
+    would wait for the slope: the division then lengthens each point's critical path;
+    the two differ by an ulp).
+    """
+    return 1.0 / (1.0 - curv * v) if curv != 0.0 else 1.0
+
+
+@jit.kernel
 def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, hist_state, vbin):
     """`CrgRoad.query` in one loop: height, difference normal, mu 1 and on-road flag.
 
@@ -833,63 +872,76 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
     n = x.shape[0]
     zq, normal = np.full(n, np.nan), np.empty((n, 3))
     mu, inside = np.zeros(n), np.zeros(n, np.bool_)
+    # the scalars and rows in locals / 1-D views, read once (not after each store of the
+    # loop, which to the compiler might have changed ``par`` or ``line``)
     u0, u1, v0, v1 = par[P_U0], par[P_U1], par[P_ROAD_V0], par[P_ROAD_V1]
     cv0, cv1, du = par[P_V0], par[P_V1], par[P_DU]
     inv_du, inv_dv = 1.0 / du, 1.0 / par[P_DV]
     nu, nv = flags[F_NU], flags[F_NV]
     fast, bank_on, even = flags[F_FAST] != 0, flags[F_HAS_BANK] != 0, flags[F_V_EVEN] != 0
-    closed, dv = flags[F_CLOSED] != 0, par[P_DV]
+    closed = flags[F_CLOSED] != 0
+    vpos, vinv, vbin_inv, vbin_last = vgrid[0], vgrid[1], par[P_VBIN_INV], vbin.shape[0] - 1
+    refz, bank, pk_curv, pk_cos, pk_sin = line[L_REFZ], line[L_BANK], line[L_PK_CURV], line[L_PK_COS], line[L_PK_SIN]
     tol = 1e-9 * max(1.0, abs(u1 - u0))
     uu, vv = crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, hist_state)
+    iv_last = 0          # the long-section cell of the last point in the core (uneven spacing)
     for p in range(n):
-        normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0
         u, v = uu[p], vv[p]
         if not (u >= u0 - tol and u <= u1 + tol and v >= v0 - tol and v <= v1 + tol):
+            normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0          # off the road
             continue
         ua, ub = max(u - hu, u0), min(u + hu, u1)
         va, vb = max(v - hv, v0), min(v + hv, v1)
         if fast and u >= u0 and u <= u1 and v >= cv0 and v <= cv1:
             iu, fu = _cell((u - u0) * inv_du, nu)   # (times the reciprocal: equal to round-off)
+            stretch = _stretch(pk_curv[iu], v)
             if even:
                 iv, fv = _cell((v - cv0) * inv_dv, nv)
-            else:                                    # the cell `_index_v`'s bisection finds
-                iv = vbin[min(max(int((v - vgrid[0, 0]) * par[P_VBIN_INV]), 0), vbin.shape[0] - 1)]
-                while iv > 0 and v < vgrid[0, iv]:
-                    iv -= 1
-                while iv < nv - 2 and v >= vgrid[0, iv + 1]:
-                    iv += 1
-                fv = min(max((v - vgrid[0, iv]) * vgrid[1, iv], 0.0), 1.0)
+            else:                                    # the cell `_index_v`'s bisection finds:
+                iv = iv_last                         # the last point's if v is in it (mostly),
+                if not (v >= vpos[iv] and v < vpos[iv + 1]):
+                    iv = vbin[min(max(int((v - vpos[0]) * vbin_inv), 0), vbin_last)]    # else from the bins
+                    while iv > 0 and v < vpos[iv]:
+                        iv -= 1
+                    while iv < nv - 2 and v >= vpos[iv + 1]:
+                        iv += 1
+                    iv_last = iv
+                fv = min(max((v - vpos[iv]) * vinv[iv], 0.0), 1.0)
             z00 = z[iu, iv]
             z10 = z[iu + 1, iv] - z00
             z01 = z[iu, iv + 1]
             z11 = z[iu + 1, iv + 1] - (z10 + z01)
             z01 -= z00
-            r0, r1 = line[L_REFZ, iu], line[L_REFZ, iu + 1]
-            zc = (z11 * fv + z10) * fu + z01 * fv + z00 + (r0 + fu * (r1 - r0))
-            b0, b1 = line[L_BANK, iu], line[L_BANK, iu + 1]
+            r0, r1 = refz[iu], refz[iu + 1]
+            dzdu_cell = z11 * fv + z10                # the cell's dz/du (per cell), at fv
+            zc = dzdu_cell * fu + z01 * fv + z00 + (r0 + fu * (r1 - r0))
             if bank_on:
-                zc += (b0 + fu * (b1 - b0)) * v
+                b0, db = bank[iu], bank[iu + 1] - bank[iu]
+                bank_u = b0 + fu * db                 # the banking at u (m/m)
+                zc += bank_u * v
             if not math.isfinite(zc):
+                normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0      # a hole
                 continue
             if (ua - u0) * inv_du >= iu and (ub - u0) * inv_du <= iu + 1:
-                dzdu = ((z11 * fv + z10) + (r1 - r0) + ((b1 - b0) * v if bank_on else 0.0)) * inv_du
+                dzdu = (dzdu_cell + (r1 - r0) + (db * v if bank_on else 0.0)) * inv_du
             else:
                 dzdu = _slope(_core_z(ua, v, z, vgrid, line, par, vbin, nu, nv, even, bank_on), zc,
                               _core_z(ub, v, z, vgrid, line, par, vbin, nu, nv, even, bank_on), ua, u, ub)
             if even:
                 same, inv_cell = (va - cv0) * inv_dv >= iv and (vb - cv0) * inv_dv <= iv + 1, inv_dv
             else:
-                same, inv_cell = va >= vgrid[0, iv] and vb <= vgrid[0, iv + 1], vgrid[1, iv]
+                same, inv_cell = va >= vpos[iv] and vb <= vpos[iv + 1], vinv[iv]
             if same:
                 dzdv = (z11 * fu + z01) * inv_cell
                 if bank_on:
-                    dzdv += b0 + fu * (b1 - b0)
+                    dzdv += bank_u
             else:
                 dzdv = _slope(_core_z(u, va, z, vgrid, line, par, vbin, nu, nv, even, bank_on), zc,
                               _core_z(u, vb, z, vgrid, line, par, vbin, nu, nv, even, bank_on), va, v, vb)
         else:
             zc = _z_at(u, v, z, vgrid, line, par, flags)
             if not math.isfinite(zc):
+                normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0      # a hole, no height
                 continue
             dzdu = _slope(_z_at(ua, v, z, vgrid, line, par, flags), zc,
                           _z_at(ub, v, z, vgrid, line, par, flags), ua, u, ub)
@@ -898,9 +950,9 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
             if closed:
                 u = _valid_u(u, par, flags)
             iu, _ = _cell((u - u0) / du, nu)
-        curv = line[L_PK_CURV, iu]                   # the reference line's, as `_pk_at` at v = 0
-        along = dzdu / (1.0 - curv * v) if curv != 0.0 else dzdu
-        c, s = line[L_PK_COS, iu], line[L_PK_SIN, iu]
+            stretch = _stretch(pk_curv[iu], v)
+        along = dzdu * stretch
+        c, s = pk_cos[iu], pk_sin[iu]
         gx, gy = along * c - dzdv * s, along * s + dzdv * c
         inv = 1.0 / math.sqrt(gx * gx + gy * gy + 1.0)       # as `normals_from_gradient`
         zq[p], mu[p], inside[p] = zc, 1.0, True
