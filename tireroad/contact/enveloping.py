@@ -325,7 +325,7 @@ class Enveloping(ContactMethod):
         return fused.EnvelopingRecord(*fused.stencil_head(self), g.FRAME_RISE, self.cams, self.xi_lattice,
                                       self.spacing, self.w, len(self.u_lattice), self.lanes, self.r_lane,
                                       self.u_lattice, self.reach, self.a_e, self.b_e, self.c_e, self.l_s,
-                                      self.lane_width, *self.table, 1e-6, self.allowance)
+                                      self.lane_width, *self.table, FIT_RIDGE, self.allowance)
 
     def _evaluate_compiled(self, road, centers, spin_axes) -> ContactPatch:
         """`_evaluate_numpy` with the per-wheel work in `kernels` (same results): one compiled
