@@ -213,3 +213,38 @@ def test_two_minute_drive_keeps_memory_flat(tmp_path):
     # 44 MB: the resident set may not grow by a tenth of that
     assert s[-1]["rss_mib"] - s[0]["rss_mib"] < 4.0
     assert report["rows_read_back"] == 120000
+
+
+def test_a_ctrl_c_that_lands_where_it_would_be_swallowed_still_stops_the_run(monkeypatch):
+    """numba types a namedtuple argument in Python and swallows an exception raised there, so a
+    KeyboardInterrupt raised where the signal lands can be lost. Here the signal lands inside a
+    block that swallows KeyboardInterrupt (as numba's typing does): the run must still stop
+    at the next step with KeyboardInterrupt, not run to its end."""
+    from tireroad.roads import load_road
+    from tireroad.vehicle.driver import make_maneuver
+    from tireroad.vehicle.model import load_vehicle
+    from tireroad.vehicle.simulation import Simulation
+
+    sim = Simulation(load_vehicle(ROOT / "vehicles/passenger_car.toml"), load_road(ROOT / "roads/flat.rdf"),
+                     make_maneuver("constant", 36.0), settle_time=0.05, channels=False, start=(0.0, 0.0, 0.0))
+    advance = sim._advance
+    calls = []
+
+    def swallowing_advance(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 100:
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.01)                       # the handler runs here
+            except KeyboardInterrupt:                  # what numba's argument typing does with it
+                pass
+        return advance(*args, **kwargs)
+
+    monkeypatch.setattr(sim, "_advance", swallowing_advance)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sim.run(2.0)
+        assert len(calls) < 110 + int(0.05 / 1e-3)     # stopped right after, not after 2000 steps
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler     # handler given back
+    finally:
+        sim.close()

@@ -35,6 +35,8 @@ from __future__ import annotations
 import contextlib
 import math
 import operator
+import signal
+import threading
 import time as _time
 import warnings
 from dataclasses import dataclass, field
@@ -227,13 +229,32 @@ def interrupted(exc: BaseException) -> bool:
 
 @contextlib.contextmanager
 def keyboard_interrupts():
-    """Re-raise a Ctrl-C that a compiled kernel turned into a SystemError as KeyboardInterrupt."""
+    """A Ctrl-C inside the block surfaces as one KeyboardInterrupt at a step boundary.
+
+    Yields a list that gets an entry when SIGINT arrives; the loop raises KeyboardInterrupt
+    when it is not empty (`Simulation.run`), and leaving the block with one pending raises it.
+    Python's own handler would raise where the signal lands, and numba swallows an exception
+    raised while it types a call's arguments in Python (a namedtuple record: 1 interrupt in
+    40 was lost in a tight loop), so the run would go on; this handler only takes note. It is
+    installed in the main thread when SIGINT has Python's default handler, else the block
+    runs as before. A Ctrl-C that a compiled kernel turned into a SystemError is re-raised as
+    KeyboardInterrupt."""
+    pending: list[int] = []
+    previous = None
+    if (threading.current_thread() is threading.main_thread()
+            and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+        previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum))
     try:
-        yield
+        yield pending
     except SystemError as exc:
         if interrupted(exc):
             raise KeyboardInterrupt from None
         raise
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+    if pending:
+        raise KeyboardInterrupt
 
 
 def check_settle_time(settle_time, key: str = "settle_time") -> float:
@@ -1097,9 +1118,11 @@ class Simulation:
         n = int(round(duration / self.dt))
         every = max(1, int(round(0.1 / self.dt)))
         t0 = _time.perf_counter()
-        with keyboard_interrupts():
+        with keyboard_interrupts() as pending:
             try:
                 for k in range(n):
+                    if pending:
+                        raise KeyboardInterrupt
                     self._advance()
                     if distance is not None and self.driver.travelled >= distance:
                         self._healthy()
