@@ -82,7 +82,6 @@ def test_the_fused_patch_is_the_methods_patch_to_the_bit(roads, tire, method):
     assert record is not None
     touching = 0
     for name, road in roads.items():
-        rec = kernel_road(road)
         c, s = poses(road, 200, seed=len(name))
         for k in range(0, len(c), 4):            # four wheels a call, as a step
             got = m.evaluate(road, c[k:k + 4], s[k:k + 4])            # fused: the road has a record

@@ -20,7 +20,6 @@ import pytest
 
 import tireroad as tr
 from tireroad import jit
-from tireroad.roads import profile_kernel as PK
 from tireroad.roads import rdf2d
 from tireroad.roads.profile_kernel import profile_values_kernel
 from tireroad.roads.stochastic import StochasticUneven
