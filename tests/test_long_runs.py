@@ -83,9 +83,12 @@ def test_run_killed_at_a_random_moment_leaves_readable_channels(tmp_path):
 def test_interrupted_run_keeps_channels_and_says_so(tmp_path):
     out = tmp_path / "run"
     csv = out / "channels.csv"
+    # the child starts with SIGINT's default disposition even where the test runner was
+    # started with it ignored (a background job of a non-interactive shell: children inherit that)
     proc = subprocess.Popen(cli("run", CAR, str(ROOT / "roads" / "flat.rdf"), "--duration", "60",
                                 "--settle", "0.2", "--no-plots", "--out", str(out)),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         wait_for_rows(csv, proc, 4096)
         proc.send_signal(signal.SIGINT)
@@ -241,10 +244,12 @@ def test_a_ctrl_c_that_lands_where_it_would_be_swallowed_still_stops_the_run(mon
         return advance(*args, **kwargs)
 
     monkeypatch.setattr(sim, "_advance", swallowing_advance)
-    try:
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)   # as Python starts, unless
+    try:                                                                  # started with SIGINT ignored
         with pytest.raises(KeyboardInterrupt):
             sim.run(2.0)
         assert len(calls) < 110 + int(0.05 / 1e-3)     # stopped right after, not after 2000 steps
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler     # handler given back
     finally:
+        signal.signal(signal.SIGINT, previous)
         sim.close()
