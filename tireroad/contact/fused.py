@@ -39,10 +39,14 @@ EnvelopingRecord = namedtuple("EnvelopingRecord", _STENCIL + " rise cams xi_latt
 
 def method_record(method):
     """The record of a contact method's constants for `contact_patch` (the method's
-    ``fused_record``), or None where its settings have no fused form or numba is off."""
+    ``fused_record``, made once and kept on the method as ``_record``), or None where its
+    settings have no fused form or numba is off."""
     if not jit.ENABLED or not method.compiled():
         return None
-    return method.fused_record()
+    record = getattr(method, "_record", False)
+    if record is False:
+        record = method._record = method.fused_record()
+    return record
 
 
 def stencil_head(method) -> tuple:
@@ -60,11 +64,7 @@ def fused_evaluate(method, road, centers, spin_axes) -> FusedPatch | None:
     records (kept on each: `tireroad.roads.compiled.record_of`, ``method._record``), else
     None. The arrays of the `tireroad.contact.base.ContactPatch` it makes."""
     road_record = record_of(road)
-    if road_record is None:
-        return None
-    record = getattr(method, "_record", False)
-    if record is False:
-        record = method._record = method_record(method)
+    record = None if road_record is None else method_record(method)
     if record is None:
         return None
     return fused_patch(road_record, record, centers, spin_axes)
