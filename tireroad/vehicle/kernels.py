@@ -628,6 +628,16 @@ def powertrain_torques(drive_total, brake_total, omega, shares, limits):
     return drive_out, brake_out
 
 
+# rows of `contact_tire_step`'s packed answer: ``vec`` (4, n, 3), ``sca`` (14, n), ``flags`` (4, n)
+VEC_FORCE, VEC_POINT, VEC_MOMENT, VEC_NORMAL = range(4)     # force, point, moment: applyExternalForce's order
+SCA_PEN, SCA_FZ, SCA_KAPPA, SCA_ALPHA, SCA_SUSPENSION = range(5)
+SCA_MEMORY = slice(5, 9)                                   # vx, vy, fx, fy: the next step's ``prev``
+SCA_MY, SCA_MU = 9, 10
+SCA_EFFORTS = slice(11, 13)                                # -suspension force, drive: the joint efforts
+SCA_DRIVE, SCA_BRAKE = 12, 13
+FLAG_IN_CONTACT, FLAG_ON_ROAD, FLAG_CLAMPED, FLAG_TOUCHING = range(4)
+
+
 def contact_tire_step(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel, travel_rate,
                       susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit, prev, valid, mob,
                       drive_total, brake_total, shares, limits, steer, record, row, monitor=None):
@@ -642,16 +652,29 @@ def contact_tire_step(road, method, centers, spin_axes, velocities, carrier_rate
     `tire_step` takes when ``implicit`` (else zeros, as for a look at the state); the rest
     as `tire_step`.
 
+    The answer comes packed in four new arrays (each array a compiled call hands back costs
+    about 0.6 us: seventeen of them were a tenth of a step), their rows named by the ``VEC_``,
+    ``SCA_`` and ``FLAG_`` constants of this module.
+
     Returns
     -------
-    patch : tuple
-        (valid, point, normal, pen, in_contact, mu, height, forward, camber, on_road, clamped,
-        volume) as `contact_patch`; not ``valid`` (inputs the method refuses): nothing else
-        is, and the caller evaluates the method, which raises.
-    step : tuple
-        `tire_step`'s answer.
-    torques : tuple
-        (drive, brake) (4,) N m of `powertrain_torques`.
+    ok : bool
+        False where the contact method refuses the inputs: nothing else is valid, and the
+        caller evaluates the method, which raises.
+    which, index, group, value
+        As `tire_step`: the first non-finite Fiala input, or -1, -1, -1, 0.0.
+    fresh : bool
+        As `tire_step`.
+    vec : ndarray (4, n, 3)
+        World force (N) and point (m) of the contact, moment (N m) about it, road normal.
+    basis : ndarray (n, 3, 3)
+        Contact frame rows.
+    sca : ndarray (14, n)
+        `tire_step`'s ``sca`` (pen, fz, kappa, alpha, suspension force, vx, vy, fx, fy, my),
+        then mu, the suspension joint effort (-suspension force, N), the drive and brake
+        torques (N m, `powertrain_torques`).
+    flags : ndarray (4, n) bool
+        in_contact, on_road, clamped (the contact guard's), touching (in contact and on the road).
     """
     check = monitor is not None
     state = monitor.kernel_state() if check else _NO_MONITOR
@@ -669,18 +692,27 @@ if jit.ENABLED:
                                   travel_rate, susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit,
                                   prev, valid, mob, drive_total, brake_total, shares, limits, steer, record, row,
                                   check, stepped, lim, prev_f, prev_d, runs, active, new, values):
+        n = omega.shape[0]
+        vec, sca, flags = np.zeros((4, n, 3)), np.zeros((14, n)), np.zeros((4, n), np.bool_)
         drive, brake = powertrain_torques(drive_total, brake_total, omega, shares, limits)
-        patch = contact_patch(road, method, centers, spin_axes)
-        ok, point, normal, pen, in_contact, mu, height, fwd, cam, on_road, clamped, volume = patch
+        ok, point, normal, pen, in_contact, mu, height, fwd, cam, on_road, clamped, volume = contact_patch(
+            road, method, centers, spin_axes)
         if not ok:
-            return patch, (np.int64(-2), np.int64(-1), np.int64(-1), 0.0, np.zeros((0, 3, 3)),
-                           np.zeros((2, 0, 3)), np.zeros((10, 0)), np.zeros(0, np.bool_), False), (drive, brake)
+            return False, np.int64(-1), np.int64(-1), np.int64(-1), 0.0, False, vec, np.zeros((n, 3, 3)), sca, flags
         tire_drive, tire_brake = drive, brake
         if not implicit:                 # as `tire_step` is given for a look or transient tires
-            tire_drive, tire_brake = np.zeros(omega.shape[0]), np.zeros(omega.shape[0])
-        step = _tire_step_kernel(spin_axes, normal, point, centers, velocities, carrier_rates, in_contact,
-                                 on_road, pen, mu, omega, travel, travel_rate, susp, fk, ik, transient, smoothing,
-                                 starts, u, v, t, dt, implicit, prev, valid, mob, tire_drive, tire_brake, steer,
-                                 record, row, check, clamped, True, stepped, lim, prev_f, prev_d, runs, active, new,
-                                 values)
-        return patch, step, (drive, brake)
+            tire_drive, tire_brake = np.zeros(n), np.zeros(n)
+        which, index, group, value, basis, loads, step_sca, touching, fresh = _tire_step_kernel(
+            spin_axes, normal, point, centers, velocities, carrier_rates, in_contact, on_road, pen, mu, omega,
+            travel, travel_rate, susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit, prev, valid,
+            mob, tire_drive, tire_brake, steer, record, row, check, clamped, True, stepped, lim, prev_f, prev_d,
+            runs, active, new, values)
+        for i in range(n):
+            for k in range(3):
+                vec[0, i, k], vec[1, i, k] = loads[0, i, k], point[i, k]
+                vec[2, i, k], vec[3, i, k] = loads[1, i, k], normal[i, k]
+            for k in range(10):
+                sca[k, i] = step_sca[k, i]
+            sca[10, i], sca[11, i], sca[12, i], sca[13, i] = mu[i], -step_sca[4, i], drive[i], brake[i]
+            flags[0, i], flags[1, i], flags[2, i], flags[3, i] = in_contact[i], on_road[i], clamped[i], touching[i]
+        return True, which, index, group, value, fresh, vec, basis, sca, flags

@@ -395,11 +395,15 @@ class MultibodyVehicle:
         the start of the last step: one getLinkState with forward kinematics (it recomputes
         every link's frame) brings the frames to the current state first.
         """
+        self.apply_wheel_load_rows(forces.tolist(), points.tolist(), torques.tolist())
+
+    def apply_wheel_load_rows(self, forces: list, points: list, torques: list) -> None:
+        """`apply_wheel_loads` of lists (4 lists of 3 floats each): the loop's form."""
         p, cid, body = self.p, self.client, self.body
         p.getLinkState(body, self.wheel_links[0], computeForwardKinematics=1, physicsClientId=cid)
         wf = p.WORLD_FRAME
         apply_force, apply_torque = p.applyExternalForce, p.applyExternalTorque
-        for link, f, x, m in zip(self.wheel_links, forces.tolist(), points.tolist(), torques.tolist()):
+        for link, f, x, m in zip(self.wheel_links, forces, points, torques):
             apply_force(body, link, f, x, wf, physicsClientId=cid)
             apply_torque(body, link, m, wf, physicsClientId=cid)
 
@@ -408,8 +412,12 @@ class MultibodyVehicle:
 
         Cleared by PyBullet after the next step: call every step.
         """
+        self.apply_joint_effort_list(np.asarray(suspension_force, float).tolist()
+                                     + np.asarray(spin_torque, float).tolist())
+
+    def apply_joint_effort_list(self, efforts: list) -> None:
+        """`apply_joint_efforts` of one list: the 4 suspension forces, then the 4 spin torques."""
         p = self.p
-        efforts = np.asarray(suspension_force, float).tolist() + np.asarray(spin_torque, float).tolist()
         p.setJointMotorControlArray(self.body, self._effort_joints, p.TORQUE_CONTROL, forces=efforts,
                                     physicsClientId=self.client)
 

@@ -53,7 +53,9 @@ from tireroad.tire.fiala import Fiala, TransientState, non_finite_input_error
 from tireroad.vehicle.monitor import Monitor
 from tireroad.vehicle.multibody import ChassisState, MultibodyVehicle
 from tireroad.tire.properties import TirePlausibilityWarning, damping_message
-from tireroad.vehicle.kernels import (contact_kinematics, contact_tire_step, cross, dot, spin_torques,  # noqa: F401
+from tireroad.vehicle.kernels import (FLAG_CLAMPED, FLAG_ON_ROAD, FLAG_TOUCHING, SCA_ALPHA, SCA_DRIVE, SCA_EFFORTS,
+                                      SCA_FZ, SCA_KAPPA, SCA_MEMORY, SCA_MU, SCA_PEN, SCA_SUSPENSION, VEC_FORCE,
+                                      VEC_MOMENT, VEC_NORMAL, VEC_POINT, contact_kinematics, contact_tire_step, cross, dot, spin_torques,  # noqa: F401
                                       suspension_forces, tire_loads_to_world, tire_step, unit, wheel_centre_loads,
                                       wheel_channels)
 from tireroad.formats.channels import CORNERS, WHEEL_LOAD_UNITS, WHEEL_LOADS
@@ -760,22 +762,30 @@ class Simulation:
         """The step's (`StepLoads`, drive torques (4,)) from the driver's total torques in one
         compiled call (`contact_tire_step`); ``implicit`` (a step, not a look, with
         steady-state tires): the slip forces implicit in the torques. (None, None) where the
-        contact method refuses the inputs (the caller's path then raises)."""
+        contact method refuses the inputs (the caller's path then raises). The loads are views
+        of the call's packed answer, kept as ``self._packed`` (vec, sca) for `_advance`."""
         f, h = self._fused, self._implicit
         valid = implicit and h.memory is not None
         record = row is not None
-        patch, step, (drive, _) = contact_tire_step(
+        ok, which, index, _, value, fresh, vec, basis, sca, flags = contact_tire_step(
             self._road_record, self.groups[0].record, ws.centers, ws.spin_axes, ws.velocities, ws.carrier_rates,
             ws.omega, ws.travel, ws.travel_rate, f.suspension, f.fk, f.ik, f.transient, f.smoothing, f.starts,
             f.u, f.v, self.tire_time, self.dt, implicit, h.memory if valid else f.prev, valid, f.mobility,
             drive_total, brake_total, *self._power, ws.steer, record, row if record else f.row,
             self.monitor if check else None)
-        ok, point, normal, _, _, mu, _, _, _, on_road, clamped, _ = patch
         if not ok:
             return None, None
-        which, index, group, value, basis, world, sca, touching, fresh = step
-        return self._step_loads(which, index, value, basis, world, sca, touching, fresh, point, normal, mu,
-                                on_road, clamped, ws, implicit, check), drive
+        self._fresh = fresh if check else None
+        if which >= 0:
+            raise non_finite_input_error(which, index, value)
+        if implicit:
+            h.memory = sca[SCA_MEMORY]
+            h.vx, h.vy, h.fx, h.fy = h.memory
+        self.suspension_force = sca[SCA_SUSPENSION]
+        self._packed = vec, sca
+        return StepLoads(vec[VEC_FORCE], vec[VEC_MOMENT], vec[VEC_POINT], vec[VEC_NORMAL], sca[SCA_PEN], sca[SCA_FZ],
+                         sca[SCA_KAPPA], sca[SCA_ALPHA], sca[SCA_MU], flags[FLAG_TOUCHING], flags[FLAG_ON_ROAD],
+                         ws.centers, ws.spin_axes, basis, flags[FLAG_CLAMPED]), sca[SCA_DRIVE]
 
     def _step_loads(self, which, index, value, basis, world, sca, touching, fresh, point, normal, mu, on_road,
                     clamped, ws, implicit, check) -> StepLoads:
@@ -972,19 +982,24 @@ class Simulation:
             loads, drive = self._contact_tire_loads(ws, controls.drive_torque, controls.brake_torque,
                                                     self._implicit is not None, row, record)
             brake = None                  # the compiled step ran the monitor: `_monitor` reports only
-        if loads is None:
+        if loads is not None:             # the packed answer's rows, one list each for PyBullet
+            vec, sca = self._packed
+            mb.apply_wheel_load_rows(*vec[:3].tolist())
+            self._command(controls)
+            mb.apply_joint_effort_list(sca[SCA_EFFORTS].ravel().tolist())
+        else:
             drive = self.powertrain.drive(controls.drive_torque, ws.omega)
             brake = self.powertrain.brake(controls.brake_torque)
             if self._implicit is None:
                 loads = self.tire_loads(ws, row=row, check=record)
             else:
                 loads = self.tire_loads(ws, drive, brake, row=row, check=record)
-        mb.apply_wheel_loads(loads.force, loads.point, loads.moment)
-        if self._fused is None:
-            self.suspension_force = suspension_forces(ws.travel, ws.travel_rate, *self._suspension)
+            mb.apply_wheel_loads(loads.force, loads.point, loads.moment)
+            if self._fused is None:
+                self.suspension_force = suspension_forces(ws.travel, ws.travel_rate, *self._suspension)
+            self._command(controls)
+            mb.apply_joint_efforts(-self.suspension_force, drive)
         susp = self.suspension_force
-        self._command(controls)
-        mb.apply_joint_efforts(-susp, drive)
         self._chassis_raw, self._chassis = raw, None
         self.wheels, self.loads, self.controls = ws, loads, controls
         if record:
