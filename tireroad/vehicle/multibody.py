@@ -341,9 +341,9 @@ class MultibodyVehicle:
         angular velocity), tuples of floats; rotation is the body-to-world matrix, 9 floats
         row by row. The cheap form for the loop; `chassis_state` wraps it in arrays."""
         p, cid, body = self.p, self.client, self.body
-        pos, q = p.getBasePositionAndOrientation(body, physicsClientId=cid)
-        v, w = p.getBaseVelocity(body, physicsClientId=cid)
-        return pos, q, p.getMatrixFromQuaternion(q, physicsClientId=cid), v, w
+        pos, q = p.getBasePositionAndOrientation(body, cid)      # positional: keywords cost ~0.2 us a call
+        v, w = p.getBaseVelocity(body, cid)
+        return pos, q, p.getMatrixFromQuaternion(q, cid), v, w
 
     def wheel_states(self, chassis=None) -> WheelStates:
         """Wheel kinematics from the chassis state and one getJointStates, by the URDF's forward
@@ -356,7 +356,7 @@ class MultibodyVehicle:
         """
         p, cid, body = self.p, self.client, self.body
         pos, _, rot, v, w = self.chassis_raw() if chassis is None else chassis
-        joints = p.getJointStates(body, self._state_joints, physicsClientId=cid)
+        joints = p.getJointStates(body, self._state_joints, cid)
         s = np.fromiter(chain(pos, rot, v, w, *map(_POSITION_AND_RATE, joints)), float, self._state_size)
         return WheelStates(*wheel_kinematics(s, self._wheel_offsets, self._steer_slots))
 
@@ -400,12 +400,12 @@ class MultibodyVehicle:
     def apply_wheel_load_rows(self, forces: list, points: list, torques: list) -> None:
         """`apply_wheel_loads` of lists (4 lists of 3 floats each): the loop's form."""
         p, cid, body = self.p, self.client, self.body
-        p.getLinkState(body, self.wheel_links[0], computeForwardKinematics=1, physicsClientId=cid)
+        p.getLinkState(body, self.wheel_links[0], 0, 1, cid)     # computeForwardKinematics=1
         wf = p.WORLD_FRAME
         apply_force, apply_torque = p.applyExternalForce, p.applyExternalTorque
         for link, f, x, m in zip(self.wheel_links, forces, points, torques):
-            apply_force(body, link, f, x, wf, physicsClientId=cid)
-            apply_torque(body, link, m, wf, physicsClientId=cid)
+            apply_force(body, link, f, x, wf, cid)
+            apply_torque(body, link, m, wf, cid)
 
     def apply_joint_efforts(self, suspension_force: np.ndarray, spin_torque: np.ndarray) -> None:
         """Suspension joint forces (4,) N (on the wheel, + up) and spin torques (4,) N m (+ forward).
@@ -448,7 +448,7 @@ class MultibodyVehicle:
         self._last_steer = targets
 
     def step(self) -> None:
-        self.p.stepSimulation(physicsClientId=self.client)
+        self.p.stepSimulation(self.client)
 
     def close(self) -> None:
         if self.client is not None:
