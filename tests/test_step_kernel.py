@@ -207,3 +207,26 @@ def test_rig_shares_the_chain_and_reduces_to_the_2d_formulas(monkeypatch):
     assert np.ptp(result.fz) > 1000.0                       # the cleat is in the run
     np.testing.assert_allclose(result.fz, force[:, 2], rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(result.fx, force[:, 0], rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("maneuver", ["constant", "braking"])
+def test_the_pinned_step_call_always_gets_its_first_calls_types(car, maneuver, monkeypatch):
+    """`jit.PinnedCall` unboxes by its first call's types unchecked: every call of a run
+    (settling, recorded and unrecorded steps, monitor on, steady-state tires with the implicit
+    memory after a reset) must pass exactly those types."""
+    make, start = ROADS["cleat"]
+    seen = set()
+    real = jit.PinnedCall.__call__
+
+    def typed(self, *args):
+        seen.add(tuple(self.dispatcher.typeof_pyval(a) for a in args))
+        return real(self, *args)
+
+    monkeypatch.setattr(jit.PinnedCall, "__call__", typed)
+    steady = with_use_modes(car, 1, 1) if maneuver == "braking" else car
+    m = make_maneuver("braking", 36.0, t_brake=0.05) if maneuver == "braking" else make_maneuver("constant", 36.0)
+    with Simulation(steady, make(), m, contact="one_point", settle_time=SETTLE, start=start, record_every=3) as sim:
+        assert sim._step_call is not None
+        sim.run(0.1)
+        assert sim._step_call.entry is not None
+    assert len(seen) == 1

@@ -85,3 +85,28 @@ def kernel(func):
     if numba is None:
         return func
     return numba.njit(cache=True, nogil=True, error_model="numpy")(func)
+
+
+class PinnedCall:
+    """A kernel called by the compiled function for its first call's argument types.
+
+    numba's dispatcher types every argument on every call to pick the compiled function; a
+    namedtuple (the road's and the contact method's records) is typed in Python, field by
+    field: about 5 us of the step's 40-argument call. This resolves the compiled function
+    once (compiling it or loading it from the cache if needed) and then calls it directly.
+
+    Only for a caller whose every call passes the same types (the same records, C-contiguous
+    float64 arrays of the same dimensions, bools, floats): the compiled function unboxes by
+    the first call's types without checking them. The vehicle step's own loop is one
+    (`tireroad.vehicle.simulation.Simulation._advance`); a look at a user's wheel states is not.
+    """
+
+    def __init__(self, dispatcher):
+        self.dispatcher = dispatcher
+        self.entry = None
+
+    def __call__(self, *args):
+        if self.entry is None:
+            sig = tuple(self.dispatcher.typeof_pyval(a) for a in args)
+            self.entry = self.dispatcher.compile(sig)
+        return self.entry(*args)

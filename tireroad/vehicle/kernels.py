@@ -640,7 +640,7 @@ FLAG_IN_CONTACT, FLAG_ON_ROAD, FLAG_CLAMPED, FLAG_TOUCHING = range(4)
 
 def contact_tire_step(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel, travel_rate,
                       susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit, prev, valid, mob,
-                      drive_total, brake_total, shares, limits, steer, record, row, monitor=None):
+                      drive_total, brake_total, shares, limits, steer, record, row, monitor=None, call=None):
     """The powertrain (`powertrain_torques`), the contact patch
     (`tireroad.contact.fused.contact_patch`, the road's query inside) and `tire_step` in one
     compiled call: the step of a vehicle whose wheels share one contact method, from the
@@ -675,10 +675,13 @@ def contact_tire_step(road, method, centers, spin_axes, velocities, carrier_rate
         torques (N m, `powertrain_torques`).
     flags : ndarray (4, n) bool
         in_contact, on_road, clamped (the contact guard's), touching (in contact and on the road).
+
+    ``call``: what calls the kernel, by default its dispatcher; a loop whose every call has
+    the same argument types passes a `tireroad.jit.PinnedCall` of ``contact_tire_step.kernel``.
     """
     check = monitor is not None
     state = monitor.kernel_state() if check else _NO_MONITOR
-    return _contact_tire_step_kernel(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel,
+    return (call or _contact_tire_step_kernel)(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel,
                                      travel_rate, susp, fk, ik, transient, smoothing, starts, u, v, float(t),
                                      float(dt), implicit, prev, valid, mob, float(drive_total), float(brake_total),
                                      shares, limits, steer, record, row, check, *state)
@@ -716,3 +719,5 @@ if jit.ENABLED:
             sca[10, i], sca[11, i], sca[12, i], sca[13, i] = mu[i], -step_sca[4, i], drive[i], brake[i]
             flags[0, i], flags[1, i], flags[2, i], flags[3, i] = in_contact[i], on_road[i], clamped[i], touching[i]
         return True, which, index, group, value, fresh, vec, basis, sca, flags
+
+    contact_tire_step.kernel = _contact_tire_step_kernel

@@ -51,6 +51,7 @@ from tireroad.vehicle.driver import Controls, Driver, DriverInput, Maneuver, Pow
 from tireroad.errors import SimulationError
 from tireroad.tire.fiala import Fiala, TransientState, non_finite_input_error
 from tireroad.vehicle.monitor import Monitor
+from tireroad.jit import PinnedCall
 from tireroad.vehicle.multibody import ChassisState, MultibodyVehicle
 from tireroad.tire.properties import TirePlausibilityWarning, damping_message
 from tireroad.vehicle.kernels import (FLAG_CLAMPED, FLAG_ON_ROAD, FLAG_TOUCHING, SCA_ALPHA, SCA_DRIVE, SCA_EFFORTS,
@@ -595,6 +596,8 @@ class Simulation:
         self.mb = MultibodyVehicle(vehicle, dt=self.dt, client_setup=client_setup)
         self._setup_suspension()
         self._fused = self._fused_setup()
+        # the loop's step call: its argument types never change within a simulation
+        self._step_call = PinnedCall(contact_tire_step.kernel) if self._one_call() else None
         self.driver = Driver(maneuver, vehicle, *self.start, path=path)
         self.warnings: list[str] = self._circle_warnings()
         self.powertrain = Powertrain(vehicle)
@@ -758,12 +761,13 @@ class Simulation:
         contact method for all wheels, and records of the road and the method."""
         return self._fused is not None and len(self.groups) == 1 and self.groups[0].record is not None
 
-    def _contact_tire_loads(self, ws, drive_total, brake_total, implicit, row, check):
+    def _contact_tire_loads(self, ws, drive_total, brake_total, implicit, row, check, call=None):
         """The step's (`StepLoads`, drive torques (4,)) from the driver's total torques in one
         compiled call (`contact_tire_step`); ``implicit`` (a step, not a look, with
         steady-state tires): the slip forces implicit in the torques. (None, None) where the
         contact method refuses the inputs (the caller's path then raises). The loads are views
-        of the call's packed answer, kept as ``self._packed`` (vec, sca) for `_advance`."""
+        of the call's packed answer, kept as ``self._packed`` (vec, sca) for `_advance`;
+        ``call`` as `contact_tire_step`'s."""
         f, h = self._fused, self._implicit
         valid = implicit and h.memory is not None
         record = row is not None
@@ -772,7 +776,7 @@ class Simulation:
             ws.omega, ws.travel, ws.travel_rate, f.suspension, f.fk, f.ik, f.transient, f.smoothing, f.starts,
             f.u, f.v, self.tire_time, self.dt, implicit, h.memory if valid else f.prev, valid, f.mobility,
             drive_total, brake_total, *self._power, ws.steer, record, row if record else f.row,
-            self.monitor if check else None)
+            self.monitor if check else None, call)
         if not ok:
             return None, None
         self._fresh = fresh if check else None
@@ -980,7 +984,7 @@ class Simulation:
         loads = None
         if self._one_call():
             loads, drive = self._contact_tire_loads(ws, controls.drive_torque, controls.brake_torque,
-                                                    self._implicit is not None, row, record)
+                                                    self._implicit is not None, row, record, self._step_call)
             brake = None                  # the compiled step ran the monitor: `_monitor` reports only
         if loads is not None:             # the packed answer's rows, one list each for PyBullet
             vec, sca = self._packed
