@@ -409,6 +409,30 @@ def nearest_kernel(x, y, s, closed, hint, px, py, max_walk):
 
 
 @jit.kernel
+def point_at_kernel(x, y, s, closed, hint, at):
+    """`Path.point_at` compiled: (x, y) m at station ``at`` and the segment it fell in, found
+    first among segments ``hint`` .. ``hint + 2`` (the last call's), else by bisection; the
+    segment is ``hint`` unchanged where ``at`` is clamped to an end. The same steps and
+    formulas as the Python."""
+    n = s.shape[0]
+    if closed:
+        at = s[0] + (at - s[0]) % (s[n - 1] - s[0])
+    if at <= s[0]:
+        return x[0], y[0], hint
+    if at >= s[n - 1]:
+        return x[n - 1], y[n - 1], hint
+    i = -1
+    for j in (hint, hint + 1, hint + 2):
+        if j < n - 1 and s[j] <= at < s[j + 1]:
+            i = j
+            break
+    if i < 0:
+        i = min(max(np.searchsorted(s, at, side="right") - 1, 0), n - 2)
+    w = (at - s[i]) / (s[i + 1] - s[i])
+    return x[i] + w * (x[i + 1] - x[i]), y[i] + w * (y[i + 1] - y[i]), i
+
+
+@jit.kernel
 def _closest_vertex(x, y, px, py):
     """Index of the vertex nearest (px, py) (the first of equals, as ``np.argmin``)."""
     best, k = math.inf, 0

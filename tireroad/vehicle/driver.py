@@ -41,8 +41,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tireroad import jit
 from tireroad.errors import TireRoadError
-from tireroad.roads.path import Path, line
+from tireroad.roads.path import MAX_WALK, Path, line, nearest_kernel, point_at_kernel
 
 KMH = 1.0 / 3.6
 
@@ -347,25 +348,62 @@ class Driver:
         tx, ty = self.path.point_at(s_rear + preview)
         ex, ey = tx - rx, ty - ry
         eta = math.atan2(ey, ex) - obs.yaw
-        dist = math.hypot(ex, ey)
+        dist = math.sqrt(ex * ex + ey * ey)      # not math.hypot: numba's differs from CPython's in the last bit
         return math.atan2(2.0 * self.vehicle.wheelbase * math.sin(eta), dist)
 
     def control(self, obs: DriverInput, dt: float) -> Controls:
         st = self.vehicle.steering
         last = self.station
-        self.station, self.lateral_error = self.track.nearest(obs.x, obs.y)
+        if self.path is not None and jit.ENABLED:
+            self.station, self.lateral_error, steer = self._follow(obs)
+        else:
+            self.station, self.lateral_error = self.track.nearest(obs.x, obs.y)
+            steer = (self.preview_steer(obs) if self.path is not None else
+                     self.steering_wheel_angle(obs) / st.ratio)
         ds = self.station - last
         if self.track.closed:                      # across the seam of a loop
             lap = self.track.length
             ds = (ds + 0.5 * lap) % lap - 0.5 * lap
         self.travelled += ds
-        if self.path is not None:
-            steer = self.preview_steer(obs)
-        else:
-            steer = self.steering_wheel_angle(obs) / st.ratio
         steer = min(max(steer, -st.max_angle), st.max_angle)
         drive, brake, target = self.speed_control(obs.t, obs.speed, dt)
         return Controls(steer, drive, brake, target)
+
+
+    def _follow(self, obs: DriverInput) -> tuple[float, float, float]:
+        """The path follower's step in one compiled call (`follow_kernel`): the CG's station
+        and lateral error on the path (``track.nearest``) and `preview_steer`, with the
+        paths' search hints kept as the Python methods keep them."""
+        path, pursued = self.path, self._pursued
+        for p in (path, pursued):
+            if p._hint_array is None:
+                p._hint_array = np.array([-1 if p._hint is None else p._hint], np.int64)
+        station, lateral, steer, seg = follow_kernel(
+            path.x, path.y, path.s, path.closed, path._hint_array, pursued._hint_array, path._seg_hint,
+            float(obs.x), float(obs.y), float(obs.yaw), float(obs.speed), self.rear,
+            float(self.m.params["preview_time"]), self.vehicle.wheelbase, MIN_PREVIEW, MAX_WALK)
+        path._hint, pursued._hint, path._seg_hint = int(path._hint_array[0]), int(pursued._hint_array[0]), seg
+        return station, lateral, steer
+
+
+@jit.kernel
+def follow_kernel(x, y, s, closed, track_hint, pursued_hint, seg_hint, cx, cy, yaw, speed, rear, preview_time,
+                  wheelbase, min_preview, max_walk):
+    """`Driver.control`'s path part compiled: the CG's (station, lateral error) on the path
+    (`nearest_kernel` from ``track_hint``), then `Driver.preview_steer` (the rear axle's foot
+    point from ``pursued_hint``, the preview point by `point_at_kernel` from segment
+    ``seg_hint``): (station m, lateral error m, road-wheel angle rad, segment). Hints are
+    updated in place as the Python methods update theirs; the same formulas in the same order."""
+    station, lateral = nearest_kernel(x, y, s, closed, track_hint, cx, cy, max_walk)
+    c, sn = math.cos(yaw), math.sin(yaw)
+    rx, ry = cx - rear * c, cy - rear * sn
+    s_rear, _ = nearest_kernel(x, y, s, closed, pursued_hint, rx, ry, max_walk)
+    preview = max(min_preview, preview_time * abs(speed))
+    tx, ty, seg = point_at_kernel(x, y, s, closed, seg_hint, s_rear + preview)
+    ex, ey = tx - rx, ty - ry
+    eta = math.atan2(ey, ex) - yaw
+    dist = math.sqrt(ex * ex + ey * ey)
+    return station, lateral, math.atan2(2.0 * wheelbase * math.sin(eta), dist), seg
 
 
 def ackermann_angles(steer: float, vehicle) -> np.ndarray:

@@ -247,6 +247,9 @@ class MultibodyVehicle:
         self.steered = vehicle.steered
         self.steer_joints = [names[f"{c}_steer"] for c, s in zip(CORNERS, self.steered) if s]
         self._steer_slots = np.flatnonzero(self.steered)
+        n = len(self.steer_joints)
+        self._steer_servo = dict(targetVelocities=[0.0] * n, forces=[STEER_SERVO_TORQUE] * n,
+                                 positionGains=[STEER_POSITION_GAIN] * n, velocityGains=[STEER_VELOCITY_GAIN] * n)
         self._state_joints = self.suspension_joints + self.spin_joints + self.steer_joints
         self._effort_joints = self.suspension_joints + self.spin_joints
         self._state_size = 18 + 2 * len(self._state_joints)       # chassis, then joint states
@@ -439,12 +442,8 @@ class MultibodyVehicle:
         targets = np.asarray(angles, float)[self._steer_slots].tolist()
         if targets == self._last_steer:
             return
-        n = len(self.steer_joints)
         self.p.setJointMotorControlArray(self.body, self.steer_joints, self.p.POSITION_CONTROL,
-                                         targetPositions=targets, targetVelocities=[0.0] * n,
-                                         forces=[STEER_SERVO_TORQUE] * n,
-                                         positionGains=[STEER_POSITION_GAIN] * n,
-                                         velocityGains=[STEER_VELOCITY_GAIN] * n, physicsClientId=self.client)
+                                         targetPositions=targets, physicsClientId=self.client, **self._steer_servo)
         self._last_steer = targets
 
     def step(self) -> None:
