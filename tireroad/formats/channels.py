@@ -48,16 +48,19 @@ with ``{c}`` in FL, FR, RL, RR.
 from __future__ import annotations
 
 import io
+import math
 import re
 from pathlib import Path
 
 import numpy as np
 
+from tireroad import jit
 from tireroad.errors import TireRoadError
 
 DEFAULT_CHUNK_ROWS = 2000
 VALUE_FORMAT = "%.7g"          # 7 significant digits: 0.1 N in 1 MN, 1 um in 10 m
 TIME_FORMAT = "%.6f"           # us resolution for any duration
+VALUE_BYTES = 18               # longest formatted value and its separator: "-999999999.999999,"
 
 AXES = ("time", "distance")                 # the abscissa columns (s, m)
 CORNERS = ("FL", "FR", "RL", "RR")          # the wheels, in this order in every array of four
@@ -106,6 +109,7 @@ class ChannelWriter:
             [self.names.index(n) for n in self.kept]
         self._fh = None
         self._fmt = ",".join([TIME_FORMAT if n == "time" else VALUE_FORMAT for n in self.names]) + "\n"
+        self._fixed = np.array([n == "time" for n in self.names])
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = open(self.path, "w", encoding="ascii", newline="\n")
@@ -140,8 +144,7 @@ class ChannelWriter:
             self._chunks.append(block.copy())
             self._n = 0
             return
-        fmt = self._fmt
-        text = "".join(fmt % tuple(r) for r in block.tolist())
+        text = format_rows(block, self._fixed, self._fmt)
         kept = None if self._kept_cols is None else block[:, self._kept_cols]   # a copy
         # The buffer is emptied before the write: a Ctrl-C inside write or flush must not leave
         # the rows pending, or close() would write them a second time (time jumping back).
@@ -173,6 +176,220 @@ class ChannelWriter:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def format_rows(block, fixed, fmt: str) -> str:
+    """The CSV text of a block of rows: ``fmt % row`` for each row, joined.
+
+    Parameters
+    ----------
+    block : ndarray (rows, columns) of float64
+    fixed : ndarray (columns,) of bool
+        True for a `TIME_FORMAT` column, False for a `VALUE_FORMAT` one.
+    fmt : str
+        The row format, `TIME_FORMAT` / `VALUE_FORMAT` by ``fixed``, comma separated, newline ended.
+
+    Returns
+    -------
+    str
+        Byte for byte Python's ``%`` formatting. Compiled (`jit.ENABLED`): `format_kernel`
+        writes every value it can certify and leaves the rows it cannot to Python's ``%``.
+    """
+    if not jit.ENABLED:
+        return "".join(fmt % tuple(r) for r in block.tolist())
+    block = np.ascontiguousarray(block, dtype=np.float64)
+    out = np.empty(block.shape[0] * (block.shape[1] * VALUE_BYTES + 1), dtype=np.uint8)
+    ends = np.empty(block.shape[0], dtype=np.int64)
+    if not format_kernel(block, np.asarray(fixed, dtype=np.bool_), out, ends):
+        return out[:ends[-1] if len(ends) else 0].tobytes().decode("ascii")
+    parts, start = [], 0
+    for i in np.flatnonzero(np.diff(ends, prepend=0) == 0):      # the rows left to Python
+        parts += [out[start:ends[i]].tobytes().decode("ascii"), fmt % tuple(block[i].tolist())]
+        start = ends[i]
+    parts.append(out[start:ends[-1]].tobytes().decode("ascii"))
+    return "".join(parts)
+
+
+# Formatting in compiled code, certified: a value is scaled by a power of ten in floating point
+# (at most 15 roundings, each 2**-53 relative) and rounded to an integer. C's printf (and
+# Python's %) round the exact binary value, half to even; the scaled value is within
+# TIE_MARGIN (relative, about 900 roundings) of the exact one, so where it is farther than that
+# from a rounding tie (k + 0.5) the rounding is the exact one; nearer, the value is left to Python.
+TIE_MARGIN = 1e-13
+_POW10 = np.array([10.0 ** i for i in range(23)])     # exact in binary up to 1e22
+_DIGITS = 7                                            # of VALUE_FORMAT
+_FIXED_LIMIT = 1e9                                     # |time| (s) TIME_FORMAT writes compiled
+
+
+@jit.kernel
+def _scaled(a, k):
+    """a * 10**k (a > 0), rounded a few times (at most 15)."""
+    s = a
+    while k > 22:
+        s *= 1e22
+        k -= 22
+    while k < -22:
+        s /= 1e22
+        k += 22
+    if k >= 0:
+        return s * _POW10[k]
+    return s / _POW10[-k]
+
+
+@jit.kernel
+def _put_int(out, p, v, nd, point):
+    """Write the ``nd`` decimal digits of the integer ``v`` at ``out[p]``, a '.' after the first
+    ``point`` of them when 0 < point < nd; return the end position."""
+    dot = 0 < point < nd
+    end = p + nd + (1 if dot else 0)
+    q = end
+    for i in range(nd):
+        if dot and i == nd - point:
+            q -= 1
+            out[q] = 46
+        q -= 1
+        out[q] = 48 + v % 10
+        v //= 10
+    return end
+
+
+@jit.kernel
+def _put_special(out, p, x):
+    """Write nan, inf, -inf; return the end position."""
+    if x != x:
+        out[p] = 110
+        out[p + 1] = 97
+        out[p + 2] = 110
+        return p + 3
+    if x < 0:
+        out[p] = 45
+        p += 1
+    out[p] = 105
+    out[p + 1] = 110
+    out[p + 2] = 102
+    return p + 3
+
+
+@jit.kernel
+def _rounded(s):
+    """The integer nearest s (s >= 0, < 2**52), or -1 where s is within TIE_MARGIN of a tie."""
+    r = math.floor(s)
+    f = s - r                      # exact below 2**52
+    if abs(f - 0.5) <= TIE_MARGIN * s:
+        return -1
+    return np.int64(r) + (1 if f > 0.5 else 0)
+
+
+@jit.kernel
+def _put_g(out, p, x):
+    """Write x as VALUE_FORMAT (%.7g) at out[p]; return the end position, or -1 when uncertain."""
+    if not math.isfinite(x):
+        return _put_special(out, p, x)
+    if math.copysign(1.0, x) < 0:
+        out[p] = 45
+        p += 1
+    a = abs(x)
+    if a == 0.0:
+        out[p] = 48
+        return p + 1
+    e = np.int64(math.floor(math.log10(a)))
+    s = _scaled(a, _DIGITS - 1 - e)
+    if s < 1e6:
+        e -= 1
+        s = _scaled(a, _DIGITS - 1 - e)
+    elif s >= 1e7:
+        e += 1
+        s = _scaled(a, _DIGITS - 1 - e)
+    if not 1e6 <= s < 1e7:
+        return -1
+    m = _rounded(s)
+    if m < 0:
+        return -1
+    if m == 10_000_000:
+        m = 1_000_000
+        e += 1
+    nd = _DIGITS                    # significant digits left after the trailing zeros
+    while m % 10 == 0:
+        m //= 10
+        nd -= 1
+    if -4 <= e < _DIGITS:           # fixed notation, as C's %g
+        if e < 0:
+            out[p] = 48
+            out[p + 1] = 46
+            p += 2
+            for _ in range(-e - 1):
+                out[p] = 48
+                p += 1
+            return _put_int(out, p, m, nd, 0)
+        if nd > e + 1:
+            return _put_int(out, p, m, nd, e + 1)
+        p = _put_int(out, p, m, nd, 0)
+        for _ in range(e + 1 - nd):
+            out[p] = 48
+            p += 1
+        return p
+    p = _put_int(out, p, m, nd, 1)  # exponent notation: d.dddddde+XX
+    out[p] = 101
+    out[p + 1] = 45 if e < 0 else 43
+    p += 2
+    e = abs(e)
+    return _put_int(out, p, e, 3 if e >= 100 else 2, 0)
+
+
+@jit.kernel
+def _put_f(out, p, x):
+    """Write x as TIME_FORMAT (%.6f) at out[p]; return the end position, or -1 when uncertain."""
+    if not math.isfinite(x):
+        return _put_special(out, p, x)
+    if math.copysign(1.0, x) < 0:
+        out[p] = 45
+        p += 1
+    a = abs(x)
+    if a >= _FIXED_LIMIT:
+        return -1
+    m = _rounded(a * 1e6)
+    if m < 0:
+        return -1
+    whole = m // 1_000_000
+    nd = 1
+    v = whole
+    while v >= 10:
+        v //= 10
+        nd += 1
+    p = _put_int(out, p, whole, nd, 0)
+    out[p] = 46
+    return _put_int(out, p + 1, m % 1_000_000, 6, 0)
+
+
+@jit.kernel
+def format_kernel(block, fixed, out, ends):
+    """Write the rows of ``block`` (float64, rows x columns) into ``out`` (uint8, at least
+    rows * (columns * VALUE_BYTES + 1) long), comma separated, each ended by a newline:
+    TIME_FORMAT in the ``fixed`` columns, VALUE_FORMAT in the others.
+
+    ``ends[i]`` is the end of row i in ``out``. A row with a value that cannot be certified
+    (`_rounded`) is not written (its end is the previous row's): the caller formats it.
+    Returns the number of such rows.
+    """
+    p = 0
+    left = 0
+    for i in range(block.shape[0]):
+        start = p
+        for j in range(block.shape[1]):
+            if j:
+                out[p] = 44
+                p += 1
+            p = _put_f(out, p, block[i, j]) if fixed[j] else _put_g(out, p, block[i, j])
+            if p < 0:
+                break
+        if p < 0:
+            p = start
+            left += 1
+        else:
+            out[p] = 10
+            p += 1
+        ends[i] = p
+    return left
 
 
 def read_channels(path, names=None) -> tuple[dict[str, np.ndarray], dict[str, str]]:
