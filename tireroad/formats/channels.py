@@ -211,35 +211,36 @@ def format_rows(block, fixed, fmt: str) -> str:
 
 
 # Formatting in compiled code, certified: a value is scaled by a power of ten in floating point
-# (at most 15 roundings, each 2**-53 relative) and rounded to an integer. C's printf (and
+# (at most 3 roundings, each 2**-53 relative) and rounded to an integer. C's printf (and
 # Python's %) round the exact binary value, half to even; the scaled value is within
 # TIE_MARGIN (relative, about 900 roundings) of the exact one, so where it is farther than that
-# from a rounding tie (k + 0.5) the rounding is the exact one; nearer, the value is left to Python.
+# from a rounding tie (k + 0.5) its rounding is the exact one; nearer, the value is left to Python.
+# Digits are made with unsigned integers (numba's signed // and % are several times slower).
 TIE_MARGIN = 1e-13
-_POW10 = np.array([10.0 ** i for i in range(23)])     # exact in binary up to 1e22
+_POW10_MIN, _POW10_MAX = -302, 300
+_POW10 = np.array([float(f"1e{k}") for k in range(_POW10_MIN, _POW10_MAX + 1)])   # correctly rounded
+_LOG10_2 = math.log10(2.0)
 _DIGITS = 7                                            # of VALUE_FORMAT
+_LOW, _HIGH = 10.0 ** (_DIGITS - 1), 10.0 ** _DIGITS    # the scaled value's range
 _FIXED_LIMIT = 1e9                                     # |time| (s) TIME_FORMAT writes compiled
+_U0, _U1, _U10 = np.uint64(0), np.uint64(1), np.uint64(10)
+_UHIGH, _ULOW = np.uint64(10 ** _DIGITS), np.uint64(10 ** (_DIGITS - 1))
+_UMICRO = np.uint64(1_000_000)
+_ZERO = np.uint64(48)
 
 
 @jit.kernel
 def _scaled(a, k):
-    """a * 10**k (a > 0), rounded a few times (at most 15)."""
-    s = a
-    while k > 22:
-        s *= 1e22
-        k -= 22
-    while k < -22:
-        s /= 1e22
-        k += 22
-    if k >= 0:
-        return s * _POW10[k]
-    return s / _POW10[-k]
+    """a * 10**k (a > 0, -302 <= k <= 330), rounded at most 3 times."""
+    if k > _POW10_MAX:
+        return a * 1e22 * _POW10[k - 22 - _POW10_MIN]
+    return a * _POW10[k - _POW10_MIN]
 
 
 @jit.kernel
 def _put_int(out, p, v, nd, point):
-    """Write the ``nd`` decimal digits of the integer ``v`` at ``out[p]``, a '.' after the first
-    ``point`` of them when 0 < point < nd; return the end position."""
+    """Write the ``nd`` decimal digits of the unsigned integer ``v`` at ``out[p]``, a '.' after
+    the first ``point`` of them when 0 < point < nd; return the end position."""
     dot = 0 < point < nd
     end = p + nd + (1 if dot else 0)
     q = end
@@ -247,9 +248,10 @@ def _put_int(out, p, v, nd, point):
         if dot and i == nd - point:
             q -= 1
             out[q] = 46
+        d = v // _U10
         q -= 1
-        out[q] = 48 + v % 10
-        v //= 10
+        out[q] = v - d * _U10 + _ZERO
+        v = d
     return end
 
 
@@ -272,12 +274,13 @@ def _put_special(out, p, x):
 
 @jit.kernel
 def _rounded(s):
-    """The integer nearest s (s >= 0, < 2**52), or -1 where s is within TIE_MARGIN of a tie."""
+    """(True, the integer nearest s) for 0 <= s < 2**52, (False, 0) where s is within
+    TIE_MARGIN of a tie."""
     r = math.floor(s)
     f = s - r                      # exact below 2**52
     if abs(f - 0.5) <= TIE_MARGIN * s:
-        return -1
-    return np.int64(r) + (1 if f > 0.5 else 0)
+        return False, _U0
+    return True, np.uint64(r) + (_U1 if f > 0.5 else _U0)
 
 
 @jit.kernel
@@ -292,25 +295,22 @@ def _put_g(out, p, x):
     if a == 0.0:
         out[p] = 48
         return p + 1
-    e = np.int64(math.floor(math.log10(a)))
+    e = np.int64(math.floor((math.frexp(a)[1] - 1) * _LOG10_2))   # floor(log10(a)) or 1 less
     s = _scaled(a, _DIGITS - 1 - e)
-    if s < 1e6:
-        e -= 1
-        s = _scaled(a, _DIGITS - 1 - e)
-    elif s >= 1e7:
+    if s >= _HIGH:
         e += 1
         s = _scaled(a, _DIGITS - 1 - e)
-    if not 1e6 <= s < 1e7:
+    if not _LOW <= s < _HIGH:
         return -1
-    m = _rounded(s)
-    if m < 0:
+    ok, m = _rounded(s)
+    if not ok:
         return -1
-    if m == 10_000_000:
-        m = 1_000_000
+    if m == _UHIGH:
+        m = _ULOW
         e += 1
     nd = _DIGITS                    # significant digits left after the trailing zeros
-    while m % 10 == 0:
-        m //= 10
+    while m % _U10 == _U0:
+        m //= _U10
         nd -= 1
     if -4 <= e < _DIGITS:           # fixed notation, as C's %g
         if e < 0:
@@ -331,9 +331,8 @@ def _put_g(out, p, x):
     p = _put_int(out, p, m, nd, 1)  # exponent notation: d.dddddde+XX
     out[p] = 101
     out[p + 1] = 45 if e < 0 else 43
-    p += 2
     e = abs(e)
-    return _put_int(out, p, e, 3 if e >= 100 else 2, 0)
+    return _put_int(out, p + 2, np.uint64(e), 3 if e >= 100 else 2, 0)
 
 
 @jit.kernel
@@ -347,18 +346,18 @@ def _put_f(out, p, x):
     a = abs(x)
     if a >= _FIXED_LIMIT:
         return -1
-    m = _rounded(a * 1e6)
-    if m < 0:
+    ok, m = _rounded(a * 1e6)
+    if not ok:
         return -1
-    whole = m // 1_000_000
+    whole = m // _UMICRO
     nd = 1
     v = whole
-    while v >= 10:
-        v //= 10
+    while v >= _U10:
+        v //= _U10
         nd += 1
     p = _put_int(out, p, whole, nd, 0)
     out[p] = 46
-    return _put_int(out, p + 1, m % 1_000_000, 6, 0)
+    return _put_int(out, p + 1, m - whole * _UMICRO, 6, 0)
 
 
 @jit.kernel
