@@ -211,18 +211,19 @@ def format_rows(block, fixed, fmt: str) -> str:
 
 
 # Formatting in compiled code, certified: a value is scaled by a power of ten in floating point
-# (at most 3 roundings, each 2**-53 relative) and rounded to an integer. C's printf (and
-# Python's %) round the exact binary value, half to even; the scaled value is within
-# TIE_MARGIN (relative, about 900 roundings) of the exact one, so where it is farther than that
-# from a rounding tie (k + 0.5) its rounding is the exact one; nearer, the value is left to Python.
+# (%.7g: at most 4 roundings, each 2**-53 relative; %.6f: one) and rounded to an integer. C's
+# printf (and Python's %) round the exact binary value, half to even; the scaled value s is
+# within 4 (1) roundings of the exact one, so where it is farther than a margin of 32 (8)
+# roundings, TIE_MARGIN_G * s (TIE_MARGIN_F * s), from a rounding tie (k + 0.5) its rounding
+# is the exact one; nearer, the value is left to Python.
 # Digits are made with unsigned integers (numba's signed // and % are several times slower).
-TIE_MARGIN = 1e-13
+TIE_MARGIN_G, TIE_MARGIN_F = 2.0 ** -48, 2.0 ** -50
 _POW10_MIN, _POW10_MAX = -302, 300
 _POW10 = np.array([float(f"1e{k}") for k in range(_POW10_MIN, _POW10_MAX + 1)])   # correctly rounded
 _LOG10_2 = math.log10(2.0)
 _DIGITS = 7                                            # of VALUE_FORMAT
 _LOW, _HIGH = 10.0 ** (_DIGITS - 1), 10.0 ** _DIGITS    # the scaled value's range
-_FIXED_LIMIT = 1e9                                     # |time| (s) TIME_FORMAT writes compiled
+_FIXED_LIMIT = 1e8            # |time| (s) TIME_FORMAT writes compiled (its margin < 0.1 us)
 _U0, _U1, _U10 = np.uint64(0), np.uint64(1), np.uint64(10)
 _UHIGH, _ULOW = np.uint64(10 ** _DIGITS), np.uint64(10 ** (_DIGITS - 1))
 _UMICRO = np.uint64(1_000_000)
@@ -231,9 +232,9 @@ _ZERO = np.uint64(48)
 
 @jit.kernel
 def _scaled(a, k):
-    """a * 10**k (a > 0, -302 <= k <= 330), rounded at most 3 times."""
+    """a * 10**k (a > 0, -302 <= k <= 330), rounded at most 4 times."""
     if k > _POW10_MAX:
-        return a * 1e22 * _POW10[k - 22 - _POW10_MIN]
+        return a * 1e100 * _POW10[k - 100 - _POW10_MIN]
     return a * _POW10[k - _POW10_MIN]
 
 
@@ -273,12 +274,12 @@ def _put_special(out, p, x):
 
 
 @jit.kernel
-def _rounded(s):
+def _rounded(s, margin):
     """(True, the integer nearest s) for 0 <= s < 2**52, (False, 0) where s is within
-    TIE_MARGIN of a tie."""
+    margin * s of a tie."""
     r = math.floor(s)
     f = s - r                      # exact below 2**52
-    if abs(f - 0.5) <= TIE_MARGIN * s:
+    if abs(f - 0.5) <= margin * s:
         return False, _U0
     return True, np.uint64(r) + (_U1 if f > 0.5 else _U0)
 
@@ -300,9 +301,12 @@ def _put_g(out, p, x):
     if s >= _HIGH:
         e += 1
         s = _scaled(a, _DIGITS - 1 - e)
-    if not _LOW <= s < _HIGH:
+    if s < _LOW:                    # a power of ten scaled to just below 1e6: to just below 1e7
+        e -= 1
+        s = _scaled(a, _DIGITS - 1 - e)
+    if not _LOW <= s < _HIGH + 0.5:  # [1e7, 1e7 + 0.5) rounds to 1e7, the next exponent's 1e6
         return -1
-    ok, m = _rounded(s)
+    ok, m = _rounded(s, TIE_MARGIN_G)
     if not ok:
         return -1
     if m == _UHIGH:
@@ -346,7 +350,7 @@ def _put_f(out, p, x):
     a = abs(x)
     if a >= _FIXED_LIMIT:
         return -1
-    ok, m = _rounded(a * 1e6)
+    ok, m = _rounded(a * 1e6, TIE_MARGIN_F)
     if not ok:
         return -1
     whole = m // _UMICRO
