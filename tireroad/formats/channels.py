@@ -226,11 +226,21 @@ _LOW, _HIGH = 10.0 ** (_DIGITS - 1), 10.0 ** _DIGITS    # the scaled value's ran
 _FIXED_LIMIT = 1e8            # |time| (s) TIME_FORMAT writes compiled (its margin < 0.1 us)
 _U0, _U1, _U10 = np.uint64(0), np.uint64(1), np.uint64(10)
 _UHIGH, _ULOW = np.uint64(10 ** _DIGITS), np.uint64(10 ** (_DIGITS - 1))
-_UMICRO = np.uint64(1_000_000)
+_UMICRO, _U10K, _U100 = np.uint64(1_000_000), np.uint64(10_000), np.uint64(100)
+_PAIRS = np.frombuffer("".join(f"{i:02d}" for i in range(100)).encode(), dtype=np.uint8).copy()
 _ZERO = np.uint64(48)
 
 
-@jit.kernel
+
+def _inlined(func):
+    """`jit.kernel` for a small helper of `format_kernel`, inlined into it (a numba call costs
+    more than the helper's work: the kernel is 1.5x faster so)."""
+    if not jit.ENABLED:
+        return func
+    return jit.numba.njit(inline="always", cache=True, nogil=True, error_model="numpy")(func)
+
+
+@_inlined
 def _scaled(a, k):
     """a * 10**k (a > 0, -302 <= k <= 330), rounded at most 4 times."""
     if k > _POW10_MAX:
@@ -238,7 +248,7 @@ def _scaled(a, k):
     return a * _POW10[k - _POW10_MIN]
 
 
-@jit.kernel
+@_inlined
 def _put_int(out, p, v, nd, point):
     """Write the ``nd`` decimal digits of the unsigned integer ``v`` at ``out[p]``, a '.' after
     the first ``point`` of them when 0 < point < nd; return the end position."""
@@ -256,7 +266,7 @@ def _put_int(out, p, v, nd, point):
     return end
 
 
-@jit.kernel
+@_inlined
 def _put_special(out, p, x):
     """Write nan, inf, -inf; return the end position."""
     if x != x:
@@ -273,7 +283,7 @@ def _put_special(out, p, x):
     return p + 3
 
 
-@jit.kernel
+@_inlined
 def _rounded(s, margin):
     """(True, the integer nearest s) for 0 <= s < 2**52, (False, 0) where s is within
     margin * s of a tie."""
@@ -284,7 +294,7 @@ def _rounded(s, margin):
     return True, np.uint64(r) + (_U1 if f > 0.5 else _U0)
 
 
-@jit.kernel
+@_inlined
 def _put_g(out, p, x):
     """Write x as VALUE_FORMAT (%.7g) at out[p]; return the end position, or -1 when uncertain."""
     if not math.isfinite(x):
@@ -312,34 +322,68 @@ def _put_g(out, p, x):
     if m == _UHIGH:
         m = _ULOW
         e += 1
-    nd = _DIGITS                    # significant digits left after the trailing zeros
-    while m % _U10 == _U0:
-        m //= _U10
-        nd -= 1
-    if -4 <= e < _DIGITS:           # fixed notation, as C's %g
-        if e < 0:
-            out[p] = 48
-            out[p + 1] = 46
-            p += 2
-            for _ in range(-e - 1):
-                out[p] = 48
-                p += 1
-            return _put_int(out, p, m, nd, 0)
-        if nd > e + 1:
-            return _put_int(out, p, m, nd, e + 1)
-        p = _put_int(out, p, m, nd, 0)
-        for _ in range(e + 1 - nd):
-            out[p] = 48
-            p += 1
-        return p
-    p = _put_int(out, p, m, nd, 1)  # exponent notation: d.dddddde+XX
+    if e == _DIGITS - 1:            # fixed notation, as C's %g, 7 digits before the point
+        _put_7(out, p, m)
+        return p + 7
+    if 0 <= e < _DIGITS - 1:        # fixed: d.dddddd to dddddd.d
+        _put_7(out, p + 1, m)
+        for i in range(e + 1):
+            out[p + i] = out[p + i + 1]
+        out[p + e + 1] = 46
+        return _trimmed(out, p + 8)
+    if -4 <= e < 0:                 # fixed: 0.ddddddd to 0.000ddddddd
+        out[p] = 48
+        out[p + 1] = 46
+        for i in range(-e - 1):
+            out[p + 2 + i] = 48
+        _put_7(out, p + 1 - e, m)
+        return _trimmed(out, p + 8 - e)
+    _put_7(out, p + 1, m)           # exponent notation: d.dddddde+XX
+    out[p] = out[p + 1]
+    out[p + 1] = 46
+    p = _trimmed(out, p + 8)
     out[p] = 101
     out[p + 1] = 45 if e < 0 else 43
     e = abs(e)
     return _put_int(out, p + 2, np.uint64(e), 3 if e >= 100 else 2, 0)
 
 
-@jit.kernel
+@_inlined
+def _put_7(out, p, m):
+    """Write the 7 decimal digits of the unsigned integer m < 1e7 at out[p]."""
+    h = m // _UMICRO
+    r = m - h * _UMICRO
+    out[p] = h + _ZERO
+    _put_6(out, p + 1, r)
+
+
+@_inlined
+def _put_6(out, p, r):
+    """Write the 6 decimal digits of the unsigned integer r < 1e6 at out[p], by pairs."""
+    a = r // _U10K
+    r -= a * _U10K
+    b = r // _U100
+    c = r - b * _U100
+    out[p] = _PAIRS[2 * a]
+    out[p + 1] = _PAIRS[2 * a + 1]
+    out[p + 2] = _PAIRS[2 * b]
+    out[p + 3] = _PAIRS[2 * b + 1]
+    out[p + 4] = _PAIRS[2 * c]
+    out[p + 5] = _PAIRS[2 * c + 1]
+
+
+@_inlined
+def _trimmed(out, end):
+    """The end of the number ending at out[end - 1] without its trailing zeros after a '.', and
+    without the '.' if nothing follows it (the number has a '.' and a nonzero digit before it)."""
+    while out[end - 1] == 48:
+        end -= 1
+    if out[end - 1] == 46:
+        end -= 1
+    return end
+
+
+@_inlined
 def _put_f(out, p, x):
     """Write x as TIME_FORMAT (%.6f) at out[p]; return the end position, or -1 when uncertain."""
     if not math.isfinite(x):
@@ -361,7 +405,8 @@ def _put_f(out, p, x):
         nd += 1
     p = _put_int(out, p, whole, nd, 0)
     out[p] = 46
-    return _put_int(out, p + 1, m - whole * _UMICRO, 6, 0)
+    _put_6(out, p + 1, m - whole * _UMICRO)
+    return p + 7
 
 
 @jit.kernel
