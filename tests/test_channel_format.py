@@ -31,7 +31,7 @@ def assert_same(block, formats):
     block = np.ascontiguousarray(block, dtype=float)
     fixed = np.array([f == F for f in formats])
     fmt = ",".join(formats) + "\n"
-    got, want = C.format_rows(block, fixed, fmt), python_text(block, formats)
+    got, want = C.format_rows(block, fixed, fmt).decode("ascii"), python_text(block, formats)
     if got != want:
         for i, (g, w) in enumerate(zip(got.splitlines(), want.splitlines())):
             if g != w:
@@ -124,7 +124,7 @@ def test_ties_are_left_to_python_and_plain_values_are_not():
     assert left_to_python(np.array([[0.25, 1.5], [1e-3, 20000.0]]), [F, G]) == 0
     assert_same(exact_ties, [G, F])
     assert C.format_rows(exact_ties, np.array([False, True]), f"{G},{F}\n") == \
-        "1234568,0.007812\n1.234568e+07,1.007812\n"                  # half to even, the exact value
+        b"1234568,0.007812\n1.234568e+07,1.007812\n"                  # half to even, the exact value
 
 
 def test_channel_rows_need_no_python():
@@ -139,13 +139,23 @@ def test_channel_rows_need_no_python():
 def test_special_values_and_rows():
     block = np.array([[0.0, -0.0, np.nan, -np.nan, np.inf, -np.inf, 5e-324, -5e-324]])
     assert C.format_rows(block, np.zeros(8, bool), ",".join([G] * 8) + "\n") == \
-        "0,-0,nan,nan,inf,-inf,4.940656e-324,-4.940656e-324\n"
+        b"0,-0,nan,nan,inf,-inf,4.940656e-324,-4.940656e-324\n"
     assert C.format_rows(block, np.ones(8, bool), ",".join([F] * 8) + "\n") == \
-        "0.000000,-0.000000,nan,nan,inf,-inf,0.000000,-0.000000\n"
-    assert C.format_rows(np.empty((0, 3)), np.zeros(3, bool), f"{G},{G},{G}\n") == ""
+        b"0.000000,-0.000000,nan,nan,inf,-inf,0.000000,-0.000000\n"
+    assert C.format_rows(np.empty((0, 3)), np.zeros(3, bool), f"{G},{G},{G}\n") == b""
 
 
-def test_writer_file_bytes_as_python(tmp_path):
+def write_run(path, names, units, block):
+    with C.ChannelWriter(names, units, path=path, chunk_rows=100, keep=["time", "FL_Fz"]) as w:
+        for row in block[:500]:
+            w.append(row)
+        for row in block[500:]:
+            w.next_row()[:] = row
+            w.commit()
+    return w
+
+
+def test_writer_file_bytes_as_python(tmp_path, monkeypatch):
     """A ChannelWriter's file, several chunks, a row left to Python, kept columns: byte for byte
     the file Python's % writes, and the kept columns unchanged."""
     rng = np.random.default_rng(5)
@@ -154,16 +164,13 @@ def test_writer_file_bytes_as_python(tmp_path):
     units = ["s", "m"] + ["N"] * 24 + ["-"] * 67
     block = channel_like(rng, 1003)
     block[17, 40] = 1234567.5                       # a tie: that row is Python's
-    with C.ChannelWriter(names, units, path=tmp_path / "channels.csv", chunk_rows=100,
-                         keep=["time", "FL_Fz"]) as w:
-        for row in block[:500]:
-            w.append(row)
-        for row in block[500:]:
-            w.next_row()[:] = row
-            w.commit()
+    w = write_run(tmp_path / "channels.csv", names, units, block)
     header = ",".join(names) + "\n" + ",".join(units) + "\n"
     want = header + python_text(block, [F] + [G] * 92)
     assert (tmp_path / "channels.csv").read_bytes() == want.encode("ascii")
+    monkeypatch.setattr(jit, "ENABLED", False)                 # the Python path: the same file
+    write_run(tmp_path / "python.csv", names, units, block)
+    assert (tmp_path / "python.csv").read_bytes() == want.encode("ascii")
     kept = w.arrays()
     np.testing.assert_array_equal(kept["time"], block[:, 0])
     np.testing.assert_array_equal(kept["FL_Fz"], block[:, names.index("FL_Fz")])
