@@ -9,6 +9,8 @@ File layout (shared by simulation, durability and comparison)::
 Rows are buffered and written a chunk at a time (`ChannelWriter.chunk_rows`), each
 chunk flushed to the operating system, so memory stays flat with duration and a
 killed run leaves a readable file (`read_channels` drops a cut-off last line).
+Values are written as Python's ``%`` writes them (`TIME_FORMAT`, `VALUE_FORMAT`), byte for
+byte, by a compiled kernel where numba is installed (`format_rows`).
 
 Columns written by `tireroad.vehicle.simulation` (units in line 2):
 
@@ -60,7 +62,7 @@ from tireroad.errors import TireRoadError
 DEFAULT_CHUNK_ROWS = 2000
 VALUE_FORMAT = "%.7g"          # 7 significant digits: 0.1 N in 1 MN, 1 um in 10 m
 TIME_FORMAT = "%.6f"           # us resolution for any duration
-VALUE_BYTES = 18               # longest formatted value and its separator: "-999999999.999999,"
+VALUE_BYTES = 18               # room for a value and its separator ("-99999999.999999," the longest)
 
 AXES = ("time", "distance")                 # the abscissa columns (s, m)
 CORNERS = ("FL", "FR", "RL", "RR")          # the wheels, in this order in every array of four
@@ -230,7 +232,6 @@ _UHIGH, _ULOW = np.uint64(10 ** _DIGITS), np.uint64(10 ** (_DIGITS - 1))
 _UMICRO, _U10K, _U100 = np.uint64(1_000_000), np.uint64(10_000), np.uint64(100)
 _PAIRS = np.frombuffer("".join(f"{i:02d}" for i in range(100)).encode(), dtype=np.uint8).copy()
 _ZERO = np.uint64(48)
-
 
 
 def _inlined(func):
