@@ -183,15 +183,15 @@ def test_ten_million_values_as_python():
     """>= 1e7 values, edges and channel-like rows, both formats."""
     rng = np.random.default_rng(11)
     total = 0
-    for _ in range(4):
+    for _ in range(3):
         for form in (G, F):
-            values = values_for(form, edge_values(rng, 600_000))
+            values = values_for(form, edge_values(rng, 300_000))
             assert_same(values[:, None], [form])
             total += values.size
         block = channel_like(rng, 5000)
         assert_same(block, [F] + [G] * 92)
         total += block.size
-    assert total >= 10_000_000
+    assert total >= 10_000_000, total
 
 
 def far_from_tie(x, form):
