@@ -849,6 +849,102 @@ def _stretch(curv, v):
 
 
 @jit.kernel
+def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside):
+    """The points of `crg_query_kernel` that its shortcut answers from their own cell alone:
+    answered here into ``zq``, ``normal``, ``mu``, ``inside`` (m, -, -, -); the rest listed
+    (``pending[:npend]``, indices into ``uu``, ``vv``) for the query's full path.
+
+    Answered here: ``F_FAST`` tables, (u, v) (m) inside OpenCRG's core and on the road, and
+    both difference steps of each direction (u +- hu, v +- hv, m) in the centre's cell (most
+    points of a contact stencil). The same formulas, in the same order, as the full path's
+    shortcut, so the same bits. A lean loop of its own: the full path's rare branches
+    (border modes, cell edges, holes) in the same loop cost every point registers; the
+    indices are unsigned, which spares numba's negative-index handling per array read.
+    """
+    n = uu.shape[0]
+    pending, npend = np.empty(n, np.int64), 0
+    if flags[F_FAST] == 0:
+        for p in range(n):
+            pending[p] = p
+        return pending, n
+    u0, u1, v0, v1 = par[P_U0], par[P_U1], par[P_ROAD_V0], par[P_ROAD_V1]
+    cv0, inv_du, inv_dv = par[P_V0], 1.0 / par[P_DU], 1.0 / par[P_DV]
+    nu, nv = flags[F_NU], flags[F_NV]
+    bank_on, even = flags[F_HAS_BANK] != 0, flags[F_V_EVEN] != 0
+    vpos, vinv, vbin_inv, vbin_last = vgrid[0], vgrid[1], par[P_VBIN_INV], vbin.shape[0] - 1
+    refz, bank, pk_curv, pk_cos, pk_sin = line[L_REFZ], line[L_BANK], line[L_PK_CURV], line[L_PK_COS], line[L_PK_SIN]
+    tol = 1e-9 * max(1.0, abs(u1 - u0))
+    # on the road (as `crg_query_kernel`) and in the core v range
+    lo_v, hi_v = max(v0 - tol, cv0), min(v1 + tol, par[P_V1])
+    zero, one, iv_top = np.uint64(0), np.uint64(1), np.uint64(nv - 2)
+    iv_last = zero       # the long-section cell of the last point (uneven spacing)
+    for p in range(n):
+        u, v = uu[p], vv[p]
+        if not (u >= u0 and u <= u1 and v >= lo_v and v <= hi_v):
+            pending[npend] = p
+            npend += 1
+            continue
+        cell_u, fu = _cell((u - u0) * inv_du, nu)
+        iu = np.uint64(cell_u)
+        iu1 = iu + one
+        stretch = _stretch(pk_curv[iu], v)
+        if even:
+            cell_v, fv = _cell((v - cv0) * inv_dv, nv)
+            iv = np.uint64(cell_v)
+            iv1 = iv + one
+        else:                                        # as in `crg_query_kernel`
+            iv = iv_last
+            iv1 = iv + one
+            if not (v >= vpos[iv] and v < vpos[iv1]):
+                iv = np.uint64(vbin[min(max(int((v - vpos[0]) * vbin_inv), 0), vbin_last)])
+                while iv > zero and v < vpos[iv]:
+                    iv -= one
+                while iv < iv_top and v >= vpos[iv + one]:
+                    iv += one
+                iv_last = iv
+                iv1 = iv + one
+            fv = min(max((v - vpos[iv]) * vinv[iv], 0.0), 1.0)
+            cell_v = np.int64(iv)
+        ua, ub = max(u - hu, u0), min(u + hu, u1)
+        va, vb = max(v - hv, v0), min(v + hv, v1)
+        if even:
+            same_v, inv_cell = (va - cv0) * inv_dv >= cell_v and (vb - cv0) * inv_dv <= cell_v + 1, inv_dv
+        else:
+            same_v, inv_cell = va >= vpos[iv] and vb <= vpos[iv1], vinv[iv]
+        if not (same_v and (ua - u0) * inv_du >= cell_u and (ub - u0) * inv_du <= cell_u + 1):
+            pending[npend] = p                       # a step into the next cell
+            npend += 1
+            continue
+        z00 = z[iu, iv]
+        z10 = z[iu1, iv] - z00
+        z01 = z[iu, iv1]
+        z11 = z[iu1, iv1] - (z10 + z01)
+        z01 -= z00
+        r0, r1 = refz[iu], refz[iu1]
+        dzdu_cell = z11 * fv + z10
+        zc = dzdu_cell * fu + z01 * fv + z00 + (r0 + fu * (r1 - r0))
+        dzdv = (z11 * fu + z01) * inv_cell
+        if bank_on:
+            b0, db = bank[iu], bank[iu1] - bank[iu]
+            bank_u = b0 + fu * db
+            zc += bank_u * v
+            dzdu = (dzdu_cell + (r1 - r0) + db * v) * inv_du
+            dzdv += bank_u
+        else:
+            dzdu = (dzdu_cell + (r1 - r0) + 0.0) * inv_du
+        if not math.isfinite(zc):
+            normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0      # a hole
+            continue
+        along = dzdu * stretch
+        c, s = pk_cos[iu], pk_sin[iu]
+        gx, gy = along * c - dzdv * s, along * s + dzdv * c
+        inv = 1.0 / math.sqrt(gx * gx + gy * gy + 1.0)
+        zq[p], mu[p], inside[p] = zc, 1.0, True
+        normal[p, 0], normal[p, 1], normal[p, 2] = -gx * inv, -gy * inv, inv
+    return pending, npend
+
+
+@jit.kernel
 def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, hist_state, vbin):
     """`CrgRoad.query` in one loop: height, difference normal, mu 1 and on-road flag.
 
@@ -884,8 +980,10 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
     refz, bank, pk_curv, pk_cos, pk_sin = line[L_REFZ], line[L_BANK], line[L_PK_CURV], line[L_PK_COS], line[L_PK_SIN]
     tol = 1e-9 * max(1.0, abs(u1 - u0))
     uu, vv = crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, hist_state)
+    pending, npend = _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside)
     iv_last = 0          # the long-section cell of the last point in the core (uneven spacing)
-    for p in range(n):
+    for k in range(npend):                           # the points `_core_pass` left
+        p = pending[k]
         u, v = uu[p], vv[p]
         if not (u >= u0 - tol and u <= u1 + tol and v >= v0 - tol and v <= v1 + tol):
             normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0          # off the road
