@@ -285,6 +285,38 @@ def test_contact_like_queries_match_the_pycrg_evaluator(case, generated):
     assert on > 1000, path.name            # the patches are on the road, mostly
 
 
+@pytest.mark.parametrize("case", CASES)
+def test_the_lean_pass_answers_the_full_paths_bits(case, generated):
+    # the query answers most points of a contact patch in a lean pass of its own
+    # (`_core_pass`) and the rest on the full path (`_full_pass`); each point of the lean
+    # pass must be the full path's answer there, to the bit
+    path = crg_path(case, generated)
+    road = CrgRoad(path)
+    t = road.tables
+    ds, cp = open_pair(path)
+    hu, hv = 0.01 * road.increments[0], 0.01 * road.increments[1]
+    lean = total = 0
+    for x, y in wheel_patches(cp, ds, 20, 36, 500 + len(case)):
+        u, v = t.xy_to_uv(x, y)
+        u[:2], v[2] = np.nan, np.inf
+        n = len(u)
+        answers = []
+        for shortcut in (True, False):
+            out = np.full(n, np.nan), np.empty((n, 3)), np.zeros(n), np.zeros(n, np.bool_)
+            if shortcut:
+                rest, count = ck._core_pass(u, v, hu, hv, t.z, t.v, t.line, t.par, t.flags, t.vbin, *out)
+                lean += n - count
+            else:
+                rest, count = np.arange(n), n
+            ck._full_pass(rest, count, u, v, hu, hv, t.z, t.v, t.line, t.par, t.flags, t.vbin, *out)
+            answers.append(out)
+        for a, b in zip(*answers):
+            assert np.array_equal(a, b, equal_nan=True), path.name
+        total += n
+    # the lean pass takes the points in the core wherever the shortcut holds
+    assert (lean > 0.3 * total) if t.flags[ck.F_FAST] else lean == 0, (path.name, lean, total)
+
+
 def test_closed_line_past_its_end_is_off_road_in_the_kernel(tmp_path):
     # OpenCRG takes this straight line as closed (END_X = -22): its search wraps round
     # for ever for points past the end; the kernel answers u = v = NaN there, off road

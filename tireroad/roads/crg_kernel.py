@@ -49,14 +49,19 @@ at (u, v)), friction 1. The kernels run as plain Python when numba is missing
 
 Speed (numba): calls between compiled functions that pass arrays cost tens of
 nanoseconds each (reference counting), more than a point's arithmetic, so the hot
-loops (`crg_xy_to_uv`, the in-core path of `crg_query_kernel`) are written flat; the
-faithful per-point cores (`_z_at`, `_index_v`, `_pk_at`) serve the rest. In the hot
-loops the scalars and table rows are read into locals once per call, what is the same
-for every point is tabulated at load (`search_directions`), and the four difference
-heights of a point are no searches: they are taken at u +- h_u, v +- h_v of the centre's
-(u, v), mostly from the centre's cell. A curved query costs more than a straight one by
-the search (three walk steps, the interpolation's division, the history) and the
-banking terms; the rest is the grid's arithmetic.
+loops are written flat and called once per query; the faithful per-point cores
+(`_z_at`, `_index_v`, `_pk_at`) serve the rest. In the hot loops the scalars are read
+into locals once per call, what is the same for every point is tabulated at load
+(`search_directions`), a reference point's entries sit side by side in its row of
+``line``, and the four difference heights of a point are no searches: they are taken
+at u +- h_u, v +- h_v of the centre's (u, v), mostly from the centre's cell. The query
+is three passes: the search (`crg_xy_to_uv`), a lean pass over the points in the core
+whose difference steps stay in their cell, most of a contact patch (`_core_pass`), and
+the full path for the rest (`_full_pass`: road edges, holes, border modes, cell edges),
+the same formulas in the same order, so the same bits (one loop for all cases spills
+registers at every point). A curved query costs more than a straight one by the search
+(three walk steps, the interpolation's division, the history) and the banking terms;
+the rest is the grid's arithmetic.
 """
 
 from __future__ import annotations
@@ -85,7 +90,7 @@ MAX_BORDER_ERROR = 1.0e-8         # m, OpenCRG's tolerance at the v border of un
  P_REFZ_LAST, P_ROAD_V0, P_ROAD_V1, P_LINE_X0, P_LINE_Y0, P_LINE_TX, P_LINE_TY, P_VBIN_INV) = range(33)
 (F_NU, F_NV, F_V_EVEN, F_MODE_U, F_MODE_V, F_CURV_LATERAL, F_CLOSED, F_CONTINUE_CLOSED, F_HAS_BANK,
  F_SMOOTH_BEGIN, F_SMOOTH_END, F_SEARCH_CLOSED, F_FAST, F_STRAIGHT) = range(14)
-# Rows of `CrgTables.line`
+# Columns of `CrgTables.line`
 (L_X, L_Y, L_PHI, L_REFZ, L_BANK, L_PK_PHI, L_PK_COS, L_PK_SIN, L_PK_CURV, L_INV_LEN, L_INV_TA,
  L_INV_TB, L_FWD_X, L_FWD_Y, L_BACK_X, L_BACK_Y, L_SEG_X, L_SEG_Y) = range(18)
 
@@ -101,8 +106,9 @@ class CrgTables:
     v : ndarray (2, nv)
         Long-section positions (m) and the reciprocal width of the cell that starts at
         each (1/m; the last unused).
-    line : ndarray (18, nu)
-        Reference line per cross section (rows ``L_*``): x (m), y (m), heading of the
+    line : ndarray (nu, 18)
+        Reference line, a row per cross section (columns ``L_*``; a reference point's
+        entries side by side, which the search and the query read together): x (m), y (m), heading of the
         segment that starts there (rad, OpenCRG's phi channel), elevation (m), banking
         (m/m); then per u cell what OpenCRG's heading and curvature evaluation answers
         there (heading, its cosine and sine, curvature of the reference line in 1/m);
@@ -191,9 +197,9 @@ class CrgTables:
         flags[F_FAST] = not (has_sb or has_se or closed[1]) and par[P_V0] <= v0 and v1 <= par[P_V1]
         flags[F_STRAIGHT] = not closed[1] and straight_line(g.x, g.y, g.u, par)
         pk_phi, pk_curv = heading_curvature(g.x, g.y, phi, du, par[P_PHI_FIRST], par[P_PHI_LAST])
-        line = np.ascontiguousarray(np.vstack([g.x, g.y, phi, g.ref_z, g.bank, pk_phi, np.cos(pk_phi),
-                                               np.sin(pk_phi), pk_curv, *search_reciprocals(g.x, g.y),
-                                               *search_directions(g.x, g.y)]),
+        line = np.ascontiguousarray(np.column_stack([g.x, g.y, phi, g.ref_z, g.bank, pk_phi, np.cos(pk_phi),
+                                                     np.sin(pk_phi), pk_curv, *search_reciprocals(g.x, g.y),
+                                                     *search_directions(g.x, g.y)]),
                                     dtype=float)
         with np.errstate(divide="ignore"):
             vgrid = np.vstack([g.v, np.append(1.0 / np.diff(g.v), np.nan)])
@@ -554,9 +560,9 @@ def _z_at(u, v, z, vgrid, line, par, flags):
         frac_u = 0.0
     elif frac_u > 1.0:
         frac_u = 1.0
-    out += line[3, iu] + frac_u * (line[3, iu + 1] - line[3, iu])
+    out += line[iu, L_REFZ] + frac_u * (line[iu + 1, L_REFZ] - line[iu, L_REFZ])
     if flags[F_HAS_BANK] and calc_bank:
-        b = line[4, iu] + frac_u * (line[4, iu + 1] - line[4, iu])
+        b = line[iu, L_BANK] + frac_u * (line[iu + 1, L_BANK] - line[iu, L_BANK])
         vb = min(max(v, par[P_V0]), par[P_V1])
         out += b * vb
     if not core_u:
@@ -590,7 +596,7 @@ def _pk_at(u, v, line, par, flags):
         iu = nu - 2
     else:
         iu = int(frac)
-    return line[L_PK_PHI, iu], _lateral(line[L_PK_CURV, iu], v, flags[F_CURV_LATERAL] != 0)
+    return line[iu, L_PK_PHI], _lateral(line[iu, L_PK_CURV], v, flags[F_CURV_LATERAL] != 0)
 
 
 @jit.kernel
@@ -671,12 +677,8 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
     # when a newer entry is pushed and at the end): no round trip through memory per point
     used, head = hist_state[0], hist_state[1]
     hx0, hy0, hi0 = hist_x[head], hist_y[head], hist_index[head]
-    # the rows the walks read, as 1-D views; the reference points' differences tabulated
-    # (`search_directions`: the same doubles)
-    lx, ly = line[L_X], line[L_Y]
-    fwd_x, fwd_y, back_x, back_y = line[L_FWD_X], line[L_FWD_Y], line[L_BACK_X], line[L_BACK_Y]
-    seg_x, seg_y = line[L_SEG_X], line[L_SEG_Y]
-    inv_len, inv_ta, inv_tb = line[L_INV_LEN], line[L_INV_TA], line[L_INV_TB]
+    # the walks read a reference point's entries from its row of ``line``, the reference
+    # points' differences tabulated (`search_directions`: the same doubles)
     # the scalars in locals: read once, not after each store of the loop (which, to the
     # compiler, might have changed ``par``)
     u0, u1, du_cell = par[P_U0], par[P_U1], par[P_DU]
@@ -710,7 +712,7 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
         if not use_hist:                              # every 10th reference point and the last
             i, best = 0, 0.0
             while i < nu:
-                dx, dy = px - line[0, i], py - line[1, i]
+                dx, dy = px - line[i, L_X], py - line[i, L_Y]
                 d2 = dx * dx + dy * dy
                 if d2 < best or i == 0:
                     index, best = i, d2
@@ -726,13 +728,13 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
         t_prod = 0.0
         wraps = 0
         while True:                                   # forward while P is ahead of the normal at `index`
-            prod = (px - lx[index]) * fwd_x[index] + (py - ly[index]) * fwd_y[index]
+            prod = (px - line[index, L_X]) * line[index, L_FWD_X] + (py - line[index, L_Y]) * line[index, L_FWD_Y]
             if prod > 0.0:
                 if index < nu - 1:
                     index += 1
                 elif closed:
-                    t_prod = ((px - line[0, 0]) * (line[0, 1] - line[0, 0])
-                              + (py - line[1, 0]) * (line[1, 1] - line[1, 0]))
+                    t_prod = ((px - line[0, L_X]) * (line[1, L_X] - line[0, L_X])
+                              + (py - line[0, L_Y]) * (line[1, L_Y] - line[0, L_Y]))
                     if t_prod <= 0.0:
                         break
                     wraps += 1
@@ -748,8 +750,8 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
             uo[p], vo[p] = math.nan, math.nan
             continue
         while True:                                   # back while P is behind the normal at index - 1
-            xxx1, yyy1 = px - lx[index - 1], py - ly[index - 1]
-            prod = xxx1 * back_x[index] + yyy1 * back_y[index]
+            xxx1, yyy1 = px - line[index - 1, L_X], py - line[index - 1, L_Y]
+            prod = xxx1 * line[index, L_BACK_X] + yyy1 * line[index, L_BACK_Y]
             if prod < 0.0:
                 if index > 1:
                     index -= 1
@@ -757,8 +759,8 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
                     if t_prod != 0.0:
                         break
                     last = nu - 1
-                    t_prod = ((px - line[0, last]) * (line[0, last] - line[0, last - 1])
-                              + (py - line[1, last]) * (line[1, last] - line[1, last - 1]))
+                    t_prod = ((px - line[last, L_X]) * (line[last, L_X] - line[last - 1, L_X])
+                              + (py - line[last, L_Y]) * (line[last, L_Y] - line[last - 1, L_Y]))
                     if t_prod >= 0.0:
                         break
                     index = last
@@ -766,12 +768,12 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
                     break
             else:
                 break
-        v = (seg_x[index] * yyy1 - seg_y[index] * xxx1) * inv_len[index]
+        v = (line[index, L_SEG_X] * yyy1 - line[index, L_SEG_Y] * xxx1) * line[index, L_INV_LEN]
         nxt = index + 1
         if nxt >= nu:
             nxt = nu - 1
-        ta = prod * inv_ta[index]
-        tb = (fwd_x[index] * (lx[index] - px) + fwd_y[index] * (ly[index] - py)) * inv_tb[index]
+        ta = prod * line[index, L_INV_TA]
+        tb = (line[index, L_FWD_X] * (line[index, L_X] - px) + line[index, L_FWD_Y] * (line[index, L_Y] - py)) * line[index, L_INV_TB]
         du = ta / (ta + tb) * du_cell
         u = (index - 1) * du_cell + du + u0
         # past either end: extrapolated along the end's heading (past the closed range of a
@@ -829,9 +831,9 @@ def _core_z(u, v, z, vgrid, line, par, vbin, nu, nv, even, bank_on):
     z01 = z[iu, iv + 1]
     z11 = z[iu + 1, iv + 1] - (z10 + z01)
     z01 -= z00
-    out = (z11 * fv + z10) * fu + z01 * fv + z00 + (line[L_REFZ, iu] + fu * (line[L_REFZ, iu + 1] - line[L_REFZ, iu]))
+    out = (z11 * fv + z10) * fu + z01 * fv + z00 + (line[iu, L_REFZ] + fu * (line[iu + 1, L_REFZ] - line[iu, L_REFZ]))
     if bank_on:
-        out += (line[L_BANK, iu] + fu * (line[L_BANK, iu + 1] - line[L_BANK, iu])) * v
+        out += (line[iu, L_BANK] + fu * (line[iu + 1, L_BANK] - line[iu, L_BANK])) * v
     return out
 
 
@@ -872,7 +874,6 @@ def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu,
     nu, nv = flags[F_NU], flags[F_NV]
     bank_on, even = flags[F_HAS_BANK] != 0, flags[F_V_EVEN] != 0
     vpos, vinv, vbin_inv, vbin_last = vgrid[0], vgrid[1], par[P_VBIN_INV], vbin.shape[0] - 1
-    refz, bank, pk_curv, pk_cos, pk_sin = line[L_REFZ], line[L_BANK], line[L_PK_CURV], line[L_PK_COS], line[L_PK_SIN]
     tol = 1e-9 * max(1.0, abs(u1 - u0))
     # on the road (as `crg_query_kernel`) and in the core v range
     lo_v, hi_v = max(v0 - tol, cv0), min(v1 + tol, par[P_V1])
@@ -887,7 +888,7 @@ def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu,
         cell_u, fu = _cell((u - u0) * inv_du, nu)
         iu = np.uint64(cell_u)
         iu1 = iu + one
-        stretch = _stretch(pk_curv[iu], v)
+        stretch = _stretch(line[iu, L_PK_CURV], v)
         if even:
             cell_v, fv = _cell((v - cv0) * inv_dv, nv)
             iv = np.uint64(cell_v)
@@ -920,12 +921,12 @@ def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu,
         z01 = z[iu, iv1]
         z11 = z[iu1, iv1] - (z10 + z01)
         z01 -= z00
-        r0, r1 = refz[iu], refz[iu1]
+        r0, r1 = line[iu, L_REFZ], line[iu1, L_REFZ]
         dzdu_cell = z11 * fv + z10
         zc = dzdu_cell * fu + z01 * fv + z00 + (r0 + fu * (r1 - r0))
         dzdv = (z11 * fu + z01) * inv_cell
         if bank_on:
-            b0, db = bank[iu], bank[iu1] - bank[iu]
+            b0, db = line[iu, L_BANK], line[iu1, L_BANK] - line[iu, L_BANK]
             bank_u = b0 + fu * db
             zc += bank_u * v
             dzdu = (dzdu_cell + (r1 - r0) + db * v) * inv_du
@@ -936,7 +937,7 @@ def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu,
             normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0      # a hole
             continue
         along = dzdu * stretch
-        c, s = pk_cos[iu], pk_sin[iu]
+        c, s = line[iu, L_PK_COS], line[iu, L_PK_SIN]
         gx, gy = along * c - dzdv * s, along * s + dzdv * c
         inv = 1.0 / math.sqrt(gx * gx + gy * gy + 1.0)
         zq[p], mu[p], inside[p] = zc, 1.0, True
@@ -968,8 +969,19 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
     n = x.shape[0]
     zq, normal = np.full(n, np.nan), np.empty((n, 3))
     mu, inside = np.zeros(n), np.zeros(n, np.bool_)
-    # the scalars and rows in locals / 1-D views, read once (not after each store of the
-    # loop, which to the compiler might have changed ``par`` or ``line``)
+    uu, vv = crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, hist_state)
+    pending, npend = _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside)
+    _full_pass(pending, npend, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside)
+    return zq, normal, mu, inside
+
+
+@jit.kernel
+def _full_pass(points, count, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside):
+    """`crg_query_kernel`'s answers at the points ``points[:count]`` (indices into ``uu``,
+    ``vv``, m), every case: off the road, holes, border modes, the shortcut across cell
+    edges; written into ``zq``, ``normal``, ``mu``, ``inside``."""
+    # the scalars in locals, read once (not after each store of the loop, which to the
+    # compiler might have changed ``par``)
     u0, u1, v0, v1 = par[P_U0], par[P_U1], par[P_ROAD_V0], par[P_ROAD_V1]
     cv0, cv1, du = par[P_V0], par[P_V1], par[P_DU]
     inv_du, inv_dv = 1.0 / du, 1.0 / par[P_DV]
@@ -977,13 +989,10 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
     fast, bank_on, even = flags[F_FAST] != 0, flags[F_HAS_BANK] != 0, flags[F_V_EVEN] != 0
     closed = flags[F_CLOSED] != 0
     vpos, vinv, vbin_inv, vbin_last = vgrid[0], vgrid[1], par[P_VBIN_INV], vbin.shape[0] - 1
-    refz, bank, pk_curv, pk_cos, pk_sin = line[L_REFZ], line[L_BANK], line[L_PK_CURV], line[L_PK_COS], line[L_PK_SIN]
     tol = 1e-9 * max(1.0, abs(u1 - u0))
-    uu, vv = crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, hist_state)
-    pending, npend = _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside)
     iv_last = 0          # the long-section cell of the last point in the core (uneven spacing)
-    for k in range(npend):                           # the points `_core_pass` left
-        p = pending[k]
+    for k in range(count):
+        p = points[k]
         u, v = uu[p], vv[p]
         if not (u >= u0 - tol and u <= u1 + tol and v >= v0 - tol and v <= v1 + tol):
             normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0          # off the road
@@ -992,7 +1001,7 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
         va, vb = max(v - hv, v0), min(v + hv, v1)
         if fast and u >= u0 and u <= u1 and v >= cv0 and v <= cv1:
             iu, fu = _cell((u - u0) * inv_du, nu)   # (times the reciprocal: equal to round-off)
-            stretch = _stretch(pk_curv[iu], v)
+            stretch = _stretch(line[iu, L_PK_CURV], v)
             if even:
                 iv, fv = _cell((v - cv0) * inv_dv, nv)
             else:                                    # the cell `_index_v`'s bisection finds:
@@ -1010,11 +1019,11 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
             z01 = z[iu, iv + 1]
             z11 = z[iu + 1, iv + 1] - (z10 + z01)
             z01 -= z00
-            r0, r1 = refz[iu], refz[iu + 1]
+            r0, r1 = line[iu, L_REFZ], line[iu + 1, L_REFZ]
             dzdu_cell = z11 * fv + z10                # the cell's dz/du (per cell), at fv
             zc = dzdu_cell * fu + z01 * fv + z00 + (r0 + fu * (r1 - r0))
             if bank_on:
-                b0, db = bank[iu], bank[iu + 1] - bank[iu]
+                b0, db = line[iu, L_BANK], line[iu + 1, L_BANK] - line[iu, L_BANK]
                 bank_u = b0 + fu * db                 # the banking at u (m/m)
                 zc += bank_u * v
             if not math.isfinite(zc):
@@ -1048,11 +1057,10 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
             if closed:
                 u = _valid_u(u, par, flags)
             iu, _ = _cell((u - u0) / du, nu)
-            stretch = _stretch(pk_curv[iu], v)
+            stretch = _stretch(line[iu, L_PK_CURV], v)
         along = dzdu * stretch
-        c, s = pk_cos[iu], pk_sin[iu]
+        c, s = line[iu, L_PK_COS], line[iu, L_PK_SIN]
         gx, gy = along * c - dzdv * s, along * s + dzdv * c
         inv = 1.0 / math.sqrt(gx * gx + gy * gy + 1.0)       # as `normals_from_gradient`
         zq[p], mu[p], inside[p] = zc, 1.0, True
         normal[p, 0], normal[p, 1], normal[p, 2] = -gx * inv, -gy * inv, inv
-    return zq, normal, mu, inside
