@@ -877,7 +877,7 @@ def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu,
     tol = 1e-9 * max(1.0, abs(u1 - u0))
     # on the road (as `crg_query_kernel`) and in the core v range
     lo_v, hi_v = max(v0 - tol, cv0), min(v1 + tol, par[P_V1])
-    zero, one, iv_top = np.uint64(0), np.uint64(1), np.uint64(nv - 2)
+    zero, one, iv_top = np.uint64(0), np.uint64(1), np.uint64(max(nv - 2, 0))
     iv_last = zero       # the long-section cell of the last point (uneven spacing)
     for p in range(n):
         u, v = uu[p], vv[p]
