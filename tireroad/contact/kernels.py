@@ -75,16 +75,16 @@ def sanitize_query(z, normal, mu, inside):
     """`geometry.query_points` after the road call: ok = inside & finite; z 0, normal up, mu 0 elsewhere."""
     n = z.shape[0]
     zo, no, muo, ok = np.empty(n), np.empty((n, 3)), np.empty(n), np.empty(n, np.bool_)
-    for i in range(n):
-        good = (inside[i] and math.isfinite(z[i]) and math.isfinite(normal[i, 0])
-                and math.isfinite(normal[i, 1]) and math.isfinite(normal[i, 2]))
+    for i in range(n):                    # no branches: the loop vectorizes
+        zi, n0, n1, n2 = z[i], normal[i, 0], normal[i, 1], normal[i, 2]
+        good = (inside[i] & math.isfinite(zi) & math.isfinite(n0) & math.isfinite(n1)
+                & math.isfinite(n2))
         ok[i] = good
-        if good:
-            zo[i], muo[i] = z[i], mu[i]
-            no[i, 0], no[i, 1], no[i, 2] = normal[i, 0], normal[i, 1], normal[i, 2]
-        else:
-            zo[i], muo[i] = 0.0, 0.0
-            no[i, 0], no[i, 1], no[i, 2] = 0.0, 0.0, 1.0
+        zo[i] = zi if good else 0.0
+        muo[i] = mu[i] if good else 0.0
+        no[i, 0] = n0 if good else 0.0
+        no[i, 1] = n1 if good else 0.0
+        no[i, 2] = n2 if good else 1.0
     return zo, no, muo, ok
 
 
@@ -187,13 +187,19 @@ def sample_points(c, y, frames, depth_q, xi, w):
     size = m * J * L
     px, py, pz = np.empty(size), np.empty(size), np.empty(size)
     for i in range(m):
+        c0, c1, c2 = c[i, 0], c[i, 1], c[i, 2]
+        x0, x1, x2 = frames[i, 0], frames[i, 1], frames[i, 2]
+        y0, y1, y2 = y[i, 0], y[i, 1], y[i, 2]
+        d0, d1, d2 = depth_q[i] * frames[i, 3], depth_q[i] * frames[i, 4], depth_q[i] * frames[i, 5]
         for j in range(J):
+            t = xi[i, j]
+            a0, a1, a2 = c0 + t * x0, c1 + t * x1, c2 + t * x2
+            k0 = (i * J + j) * L
             for l in range(L):
-                k = (i * J + j) * L + l
-                t = xi[i, j]
-                px[k] = c[i, 0] + t * frames[i, 0] + w[l] * y[i, 0] - depth_q[i] * frames[i, 3]
-                py[k] = c[i, 1] + t * frames[i, 1] + w[l] * y[i, 1] - depth_q[i] * frames[i, 4]
-                pz[k] = c[i, 2] + t * frames[i, 2] + w[l] * y[i, 2] - depth_q[i] * frames[i, 5]
+                wl = w[l]
+                px[k0 + l] = a0 + wl * y0 - d0
+                py[k0 + l] = a1 + wl * y1 - d1
+                pz[k0 + l] = a2 + wl * y2 - d2
     return px, py, pz
 
 
@@ -494,6 +500,7 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
     xi_pts, w_pts, d_pts = np.empty(K * L), np.empty(K * L), np.empty(K * L)
     area = np.empty(L)
     u, v, lift_v, slope_v = np.empty(J), np.empty(J), np.empty(J), np.empty(J)
+    xw, f_start, f_end = np.empty(J), np.empty(J), np.empty(J)
     seg_ok = np.empty(J - 1, np.bool_)
     dn, mun = np.empty(J), np.empty(J)
     for k in range(K):
@@ -515,19 +522,25 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
                 t = min(max(1.0 - (u[j] / reach) ** 2, 0.0), 1.0)      # Enveloping._reach_weight
                 reach_w[j] = t * t
                 cam_in += reach_w[j]
+                xw[j] = reach_w[j] * (cams[k] + u[j])
             for j in range(J - 1):
                 seg_ok[j] = u[j + 1] >= -reach and u[j] <= reach
+                f_start[j] = (v[j] - u[j]) / spacing
+                f_end[j] = (v[j + 1] - u[j]) / spacing
             for l in range(L):
                 cam_on = 0.0
+                x_in, x_on = xi_in[l], xi_on[l]          # the lane's sums, in registers
+                base = (i * K + k) * J * L + l
                 for j in range(J):
-                    kk = ((i * K + k) * J + j) * L + l
+                    kk = base + j * L
                     dn[j] = _chord_depth(pz[kk], depth_q[i], z[kk], nq[kk, 0], nq[kk, 1], nq[kk, 2], ok[kk],
                                          w0, w1, w2)
                     mun[j] = mu[kk]
-                    xi_in[l] += reach_w[j] * (cams[k] + u[j])
+                    x_in += xw[j]
                     if dn[j] < 0.5 * NO_ROAD_DEPTH:
                         cam_on += reach_w[j]
-                        xi_on[l] += reach_w[j] * (cams[k] + u[j])
+                        x_on += xw[j]
+                xi_in[l], xi_on[l] = x_in, x_on
                 lane_in[l] += cam_in
                 lane_on[l] += cam_on
                 best, best_mu = -math.inf, 0.0
@@ -537,12 +550,12 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
                     d0, d1 = dn[j], dn[j + 1]
                     dd, dm = d1 - d0, mun[j + 1] - mun[j]
                     s = dd / spacing
-                    frac = (v[j] - u[j]) / spacing                      # start
+                    frac = f_start[j]                                   # start
                     top = lift_v[j] - (d0 + dd * frac)
                     if top > best:
                         best, best_mu = top, mun[j] + dm * frac
                     if u[j + 1] >= reach:                               # end, at the reach only
-                        frac = (v[j + 1] - u[j]) / spacing
+                        frac = f_end[j]
                         top = lift_v[j + 1] - (d0 + dd * frac)
                         if top > best:
                             best, best_mu = top, mun[j] + dm * frac
@@ -761,44 +774,46 @@ def contour_contact(c, y, n, frames, cos, pz, z, mu, ok, xi, w, mu_p, plane_ok, 
 
 
 @kernel
-def _cylinder_bottom(c0, c1, c2, e0, e1, p0, p1, cos_g, sin_g, r0, width, x, y):
-    """`geometry.cylinder_bottom` at one point (+inf off the cylinder)."""
-    sx, sy = x - c0, y - c1
-    xi = sx * e0 + sy * e1
-    sp = sx * p0 + sy * p1
-    h2 = r0 * r0 - xi * xi
-    zeta = math.sqrt(max(h2, 0.0))
-    lateral = (sp - zeta * sin_g) / cos_g
-    if h2 > 0 and abs(lateral) <= 0.5 * width + 1e-9:
-        return c2 + sp * sin_g / cos_g - zeta / cos_g
-    return math.inf
-
-
-@kernel
 def line_overlap(c, y, r0, width, px, py, z, ok, outer, along, inner, spacing):
     """`geometry.sampled_overlap` for samples laid out per wheel as [outer][along][inner],
-    lines along the middle index; also whether any sample of the wheel is on the road."""
+    lines along the middle index; also whether any sample of the wheel is on the road.
+
+    The cylinder's bottom is taken at every sample of a wheel first (a loop without
+    branches, which vectorizes), then the lines are walked."""
     m = c.shape[0]
     per = outer * along * inner
     cap, any_ok = np.empty(m), np.empty(m, np.bool_)
+    bottom, top_z = np.empty(per), np.empty(per)
+    half = 0.5 * width + 1e-9
     for i in range(m):
         e0, e1, p0, p1 = _horizontal_frame(y[i, 0], y[i, 1], y[i, 2])
         cos_g = max(y[i, 0] * p0 + y[i, 1] * p1, 1e-6)
         sin_g = y[i, 2]
-        best, found = -math.inf, False
-        for o in range(outer):
+        c0, c1, c2 = c[i, 0], c[i, 1], c[i, 2]
+        found = False
+        for k in range(per):
+            q = i * per + k
+            sx, sy = px[q] - c0, py[q] - c1        # `geometry.cylinder_bottom` (+inf off the cylinder)
+            xi = sx * e0 + sy * e1
+            sp = sx * p0 + sy * p1
+            h2 = r0 * r0 - xi * xi
+            zeta = math.sqrt(max(h2, 0.0))
+            lateral = (sp - zeta * sin_g) / cos_g
+            b = c2 + sp * sin_g / cos_g - zeta / cos_g
+            bottom[k] = b if (h2 > 0) & (abs(lateral) <= half) else math.inf
+            top_z[k] = z[q] if ok[q] else -math.inf
+            found = found | ok[q]
+        best = -math.inf
+        for o in range(outer if along > 0 else 0):
             for s in range(inner):
-                prev_z, prev_b = -math.inf, math.inf
-                for j in range(along):
-                    q = i * per + (o * along + j) * inner + s
-                    zj = z[q] if ok[q] else -math.inf
-                    found = found or ok[q]
-                    bj = _cylinder_bottom(c[i, 0], c[i, 1], c[i, 2], e0, e1, p0, p1, cos_g, sin_g,
-                                          r0, width, px[q], py[q])
-                    if j > 0:
-                        top, low = max(zj, prev_z), min(bj, prev_b)
-                        if math.isfinite(top) and math.isfinite(low):
-                            best = max(best, top - low)
+                k = o * along * inner + s
+                prev_z, prev_b = top_z[k], bottom[k]
+                for j in range(1, along):
+                    k += inner
+                    zj, bj = top_z[k], bottom[k]
+                    top, low = max(zj, prev_z), min(bj, prev_b)
+                    if math.isfinite(top) and math.isfinite(low):
+                        best = max(best, top - low)
                     prev_z, prev_b = zj, bj
         cap[i] = best + spacing * spacing / (8.0 * r0) if cos_g >= LEAN_COS else math.inf
         any_ok[i] = found
