@@ -88,6 +88,22 @@ def sanitize_query(z, normal, mu, inside):
     return zo, no, muo, ok
 
 
+@kernel
+def _sanitized(z, normal, mu, inside):
+    """`sanitize_query` without its normals: (z, mu, ok). The stages read the road's own
+    normals only where ok, where they are the sanitized ones."""
+    n = z.shape[0]
+    zo, muo, ok = np.empty(n), np.empty(n), np.empty(n, np.bool_)
+    for i in range(n):                    # no branches: the loop vectorizes
+        zi = z[i]
+        good = (inside[i] & math.isfinite(zi) & math.isfinite(normal[i, 0]) & math.isfinite(normal[i, 1])
+                & math.isfinite(normal[i, 2]))
+        ok[i] = good
+        zo[i] = zi if good else 0.0
+        muo[i] = mu[i] if good else 0.0
+    return zo, muo, ok
+
+
 # -- one-point follower --------------------------------------------------------------------
 @kernel
 def disc_projection(c, y, z, n, ok, q, radius):
@@ -503,6 +519,7 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
     xw, f_start, f_end = np.empty(J), np.empty(J), np.empty(J)
     seg_ok = np.empty(J - 1, np.bool_)
     dn, mun = np.empty(J), np.empty(J)
+    d_blk, s_blk = np.empty(J * L), np.empty(J * L)
     for k in range(K):
         for l in range(L):
             xi_pts[k * L + l], w_pts[k * L + l] = cams[k], w[l]
@@ -510,6 +527,7 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
     reach_w = np.empty(J)
     for i in range(m):
         w0, w1, w2 = frames[i, 3], frames[i, 4], frames[i, 5]
+        dq = depth_q[i]
         n_valid = 0
         for l in range(L):
             lane_in[l], lane_on[l], xi_in[l], xi_on[l] = 0.0, 0.0, 0.0, 0.0
@@ -527,15 +545,21 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
                 seg_ok[j] = u[j + 1] >= -reach and u[j] <= reach
                 f_start[j] = (v[j] - u[j]) / spacing
                 f_end[j] = (v[j + 1] - u[j]) / spacing
+            blk = (i * K + k) * J * L
+            for q in range(J * L):               # `_chord_depth` of the cam's samples, without branches
+                kk = blk + q
+                na, nb, nc = nq[kk, 0], nq[kk, 1], nq[kk, 2]
+                cosine = max(na * w0 + nb * w1 + nc * w2, MIN_CHORD_COSINE)
+                d = dq + nc * (pz[kk] - z[kk]) / cosine
+                d_blk[q] = d if ok[kk] else NO_ROAD_DEPTH
+            for q in range((J - 1) * L):         # the segments' slopes
+                s_blk[q] = (d_blk[q + L] - d_blk[q]) / spacing
             for l in range(L):
                 cam_on = 0.0
                 x_in, x_on = xi_in[l], xi_on[l]          # the lane's sums, in registers
-                base = (i * K + k) * J * L + l
                 for j in range(J):
-                    kk = base + j * L
-                    dn[j] = _chord_depth(pz[kk], depth_q[i], z[kk], nq[kk, 0], nq[kk, 1], nq[kk, 2], ok[kk],
-                                         w0, w1, w2)
-                    mun[j] = mu[kk]
+                    dn[j] = d_blk[j * L + l]
+                    mun[j] = mu[blk + j * L + l]
                     x_in += xw[j]
                     if dn[j] < 0.5 * NO_ROAD_DEPTH:
                         cam_on += reach_w[j]
@@ -549,7 +573,7 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
                         continue
                     d0, d1 = dn[j], dn[j + 1]
                     dd, dm = d1 - d0, mun[j + 1] - mun[j]
-                    s = dd / spacing
+                    s = s_blk[j * L + l]
                     frac = f_start[j]                                   # start
                     top = lift_v[j] - (d0 + dd * frac)
                     if top > best:
@@ -863,7 +887,7 @@ def guard_patch(c, y, radius, width, cap, point, normal, pen, touch):
 # -- staged evaluation: one compiled call between two road queries -----------------------------
 # Each stage is the kernels above called in the order of the methods' `_evaluate_compiled`
 # (same formulas, same results); the road's answers come in raw (`geometry.query_raw`) and are
-# sanitized here as `sanitize_query` does.
+# sanitized here as `sanitize_query` does (`_sanitized`: z and mu; the normals are read where ok only).
 @kernel
 def stencil_stage(centers, spin_axes, dx, rx, kx, dw, rw, kw, offset):
     """Unit spin axes (`unit_axes_if_valid`) and the patch stencil around the centres
@@ -879,7 +903,7 @@ def one_point_plane(c, y, z, normal, mu, inside, hf, xi, w, tent, r0, width, pas
                     cxi, czeta, cw):
     """One-point follower after the stencil query: `patch_fit`, `plane_step` (one iteration) and
     `contour_points`: (n, mu_p, any_ok, frames, cos, px, py, pz)."""
-    z, _, mu, ok = sanitize_query(z, normal, mu, inside)
+    z, mu, ok = _sanitized(z, normal, mu, inside)
     n, height, mu_p, any_ok = patch_fit(z, ok, mu, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge)
     frames, cos, _ = plane_step(c, y, c, n, height, any_ok)
     px, py, pz = contour_points(c, y, frames, cxi, czeta, cw)
@@ -899,7 +923,7 @@ def one_point_contact(c, y, n, frames, cos, pz, z, normal, mu, inside, cxi, cw, 
                       width):
     """One-point follower after the contour query: `contour_contact`, `disc_patch` and the
     guard: (point, normal, pen, in_contact, mu, height, forward, camber, on_road, clamped)."""
-    z, _, mu, ok = sanitize_query(z, normal, mu, inside)
+    z, mu, ok = _sanitized(z, normal, mu, inside)
     point, pen, mu_eff, on_road, cap = contour_contact(c, y, n, frames, cos, pz, z, mu, ok, cxi, cw, mu_p,
                                                        plane_ok, radius)
     p, nn, pen_o, touch, mu_o, height, fwd, cam, clamped = _patch_and_guard(c, y, n, point, pen, mu_eff,
@@ -911,7 +935,7 @@ def one_point_contact(c, y, n, frames, cos, pz, z, normal, mu, inside, cxi, cw, 
 def _sampled_centre(c, y, z, normal, mu, inside, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge):
     """The sampled methods after the stencil query: `patch_fit`, `centre_frames` and the point
     c − depth_q z_w the lattice phase is taken at."""
-    z, _, mu, ok = sanitize_query(z, normal, mu, inside)
+    z, mu, ok = _sanitized(z, normal, mu, inside)
     n0, z0, mu0, ok0 = patch_fit(z, ok, mu, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge)
     frames, cos0, height0, depth_q = centre_frames(c, y, z0, n0, r0)
     low = np.empty(c.shape)
@@ -964,7 +988,8 @@ def volume_stage(c, y, px, py, pz, z, normal, mu, inside, n0, mu0, ok0, frames, 
     """Equivalent volume after the lattice query: `line_overlap`, `volume_contact`, `disc_patch`
     and the guard: (point, normal, pen, in_contact, mu, height, forward, camber, on_road,
     clamped, volume)."""
-    z, nq, mu, ok = sanitize_query(z, normal, mu, inside)
+    z, mu, ok = _sanitized(z, normal, mu, inside)
+    nq = normal
     cap, on_road = lattice_cap(c, y, r0, width, px, py, z, ok, 1, along, strips, spacing, ok0, allowance)
     nn, point, pen, mu_eff, volume = volume_contact(
         c, y, frames, cos0, height0, depth_q, n0, mu0, on_road, phase, pz, z, nq, mu, ok, xi_l, w, r2, spacing,
@@ -981,7 +1006,8 @@ def enveloping_stage(c, y, px, py, pz, z, normal, mu, inside, n0, mu0, ok0, fram
     """Enveloping after the lattice query: `line_overlap`, `enveloping_contact`, `disc_patch`
     and the guard: (point, normal, pen, in_contact, mu, height, forward, camber, on_road,
     clamped, volume)."""
-    z, nq, mu, ok = sanitize_query(z, normal, mu, inside)
+    z, mu, ok = _sanitized(z, normal, mu, inside)
+    nq = normal
     cap, on_any = lattice_cap(c, y, r0, width, px, py, z, ok, 2, along, lanes, spacing, ok0, allowance)
     nn, point, pen, mu_eff, on_road, volume = enveloping_contact(
         c, y, frames, cos0, depth_q, n0, mu0, on_any, phase, pz, z, nq, mu, ok, cams, w, r_lane, u_lattice,
