@@ -663,6 +663,7 @@ def patch_stencil(at, y, dx, rx, kx, dw, rw, kw, offset):
     K = R * C
     px, py = np.empty(m * K), np.empty(m * K)
     xi, w, tent, hf = np.empty((m, K)), np.empty((m, K)), np.empty((m, K)), np.empty((m, 4))
+    b_col, tent_col = np.empty(C), np.empty(C)
     for i in range(m):
         e0, e1, p0, p1 = _horizontal_frame(y[i, 0], y[i, 1], y[i, 2])
         hf[i, 0], hf[i, 1], hf[i, 2], hf[i, 3] = e0, e1, p0, p1
@@ -670,15 +671,20 @@ def patch_stencil(at, y, dx, rx, kx, dw, rw, kw, offset):
         sw = at[i, 0] * p0 + at[i, 1] * p1
         phx = (sx + offset * dx) % dx
         phw = (sw + offset * dw) % dw
+        for col in range(C):                  # the columns' offsets and tent factors, once a wheel
+            b = kw[col] * dw - phw
+            b_col[col], tent_col[col] = b, max(1.0 - abs(b) / rw, 0.0)
         for r in range(R):
+            a = kx[r] * dx - phx
+            tent_a = max(1.0 - abs(a) / rx, 0.0)
+            ax, ay = at[i, 0] + a * e0, at[i, 1] + a * e1
             for col in range(C):
                 k = r * C + col
-                a = kx[r] * dx - phx
-                b = kw[col] * dw - phw
+                b = b_col[col]
                 xi[i, k], w[i, k] = a, b
-                tent[i, k] = max(1.0 - abs(a) / rx, 0.0) * max(1.0 - abs(b) / rw, 0.0)
-                px[i * K + k] = at[i, 0] + a * e0 + b * p0
-                py[i * K + k] = at[i, 1] + a * e1 + b * p1
+                tent[i, k] = tent_a * tent_col[col]
+                px[i * K + k] = ax + b * p0
+                py[i * K + k] = ay + b * p1
     return px, py, xi, w, tent, hf
 
 
