@@ -696,7 +696,7 @@ def patch_fit(z, ok, mu, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge
     base, wgt, zz = np.empty(K), np.empty(K), np.empty(K)
     for i in range(m):
         found = False
-        total = mu_sum = 0.0
+        total = mu_sum = tent_sum = 0.0
         for k in range(K):
             q = i * K + k
             base[k] = tent[i, k] if ok[q] else 0.0
@@ -704,20 +704,21 @@ def patch_fit(z, ok, mu, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge
             found = found or base[k] > 0
             total += base[k]
             mu_sum += base[k] * (mu[q] if ok[q] else 0.0)
-        for k in range(K):
-            wgt[k] = base[k] if found else 1.0      # off the road: a level plane, unused
+            tent_sum += tent[i, k]
         a = b = c = 0.0
-        for _ in range(passes):
-            a, b, c = _solve_plane(wgt, xi[i], w[i], zz, 0.0, 0.0, r0, width, ridge)
+        if found:                                   # off the road the plane is level (not fitted)
             for k in range(K):
-                r = zz[k] - (a + b * xi[i, k] + c * w[i, k])
-                keep = min(max(1.0 + r / bridge, 0.0), 1.0) * min(max(2.0 - r / rise, 0.0), 1.0)
-                wgt[k] = base[k] * keep if found else 1.0
+                wgt[k] = base[k]
+            for p in range(passes):
+                a, b, c = _solve_plane(wgt, xi[i], w[i], zz, 0.0, 0.0, r0, width, ridge)
+                if p == passes - 1:                 # the last pass's weights are not used
+                    break
+                for k in range(K):
+                    r = zz[k] - (a + b * xi[i, k] + c * w[i, k])
+                    keep = min(max(1.0 + r / bridge, 0.0), 1.0) * min(max(2.0 - r / rise, 0.0), 1.0)
+                    wgt[k] = base[k] * keep
         any_ok[i] = found
         mu_o[i] = mu_sum / max(total, 1e-300)
-        tent_sum = 0.0
-        for k in range(K):
-            tent_sum += tent[i, k]
         fade = min(2.0 * total / tent_sum, 1.0)
         b, c = b * fade, c * fade
         if found:
