@@ -318,6 +318,7 @@ def volume_contact(c, y, frames, cos0, height0, depth_q, n0, mu0, ok0, phase, pz
     of each strip cut where the road line crosses the circle, exact piece areas, and
     Gauss–Legendre samples (``gauss_t``, ``gauss_w``) for the plane, centroid and mu.
     Returns what `disc_patch` takes (normal, point, penetration, mu) and the volume.
+    The road's normals ``nq`` are read where ``ok`` only (they may be raw answers).
 
     Only what can carry weight is computed: segments outside |ξ| ≤ xi_hi or with the
     road below the deepest chord of the segment (no overlap: zero area and weight),
@@ -507,6 +508,7 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
     """Steps 3–6 of `Enveloping.evaluate` from the lattice samples (cams lowered as `_lower_cams`).
 
     Returns what `disc_patch` takes (normal, point, penetration, mu, on_road) and the volume.
+    The road's normals ``nq`` count where ``ok`` only (they may be raw answers, NaN elsewhere).
     """
     m, K, L, J = c.shape[0], cams.shape[0], w.shape[0], u_lattice.shape[0]
     normal, point = np.empty((m, 3)), np.empty((m, 3))
@@ -996,10 +998,9 @@ def volume_stage(c, y, px, py, pz, z, normal, mu, inside, n0, mu0, ok0, frames, 
     and the guard: (point, normal, pen, in_contact, mu, height, forward, camber, on_road,
     clamped, volume)."""
     z, mu, ok = _sanitized(z, normal, mu, inside)
-    nq = normal
     cap, on_road = lattice_cap(c, y, r0, width, px, py, z, ok, 1, along, strips, spacing, ok0, allowance)
     nn, point, pen, mu_eff, volume = volume_contact(
-        c, y, frames, cos0, height0, depth_q, n0, mu0, on_road, phase, pz, z, nq, mu, ok, xi_l, w, r2, spacing,
+        c, y, frames, cos0, height0, depth_q, n0, mu0, on_road, phase, pz, z, normal, mu, ok, xi_l, w, r2, spacing,
         xi_hi, strip_width, gauss_t, gauss_w, table_volume, table_pen, half_length, width, fit_ridge)
     p, n_o, pen_o, touch, mu_o, height, fwd, cam, clamped = _patch_and_guard(c, y, nn, point, pen, mu_eff,
                                                                              on_road, r0, width, cap)
@@ -1014,10 +1015,9 @@ def enveloping_stage(c, y, px, py, pz, z, normal, mu, inside, n0, mu0, ok0, fram
     and the guard: (point, normal, pen, in_contact, mu, height, forward, camber, on_road,
     clamped, volume)."""
     z, mu, ok = _sanitized(z, normal, mu, inside)
-    nq = normal
     cap, on_any = lattice_cap(c, y, r0, width, px, py, z, ok, 2, along, lanes, spacing, ok0, allowance)
     nn, point, pen, mu_eff, on_road, volume = enveloping_contact(
-        c, y, frames, cos0, depth_q, n0, mu0, on_any, phase, pz, z, nq, mu, ok, cams, w, r_lane, u_lattice,
+        c, y, frames, cos0, depth_q, n0, mu0, on_any, phase, pz, z, normal, mu, ok, cams, w, r_lane, u_lattice,
         reach, a_e, b_e, c_e, l_s, width, lane_width, spacing, table_volume, table_pen, fit_ridge, r0)
     p, n_o, pen_o, touch, mu_o, height, fwd, cam, clamped = _patch_and_guard(c, y, nn, point, pen, mu_eff,
                                                                              on_road, r0, width, cap)
