@@ -75,17 +75,33 @@ def sanitize_query(z, normal, mu, inside):
     """`geometry.query_points` after the road call: ok = inside & finite; z 0, normal up, mu 0 elsewhere."""
     n = z.shape[0]
     zo, no, muo, ok = np.empty(n), np.empty((n, 3)), np.empty(n), np.empty(n, np.bool_)
-    for i in range(n):
-        good = (inside[i] and math.isfinite(z[i]) and math.isfinite(normal[i, 0])
-                and math.isfinite(normal[i, 1]) and math.isfinite(normal[i, 2]))
+    for i in range(n):                    # no branches: the loop vectorizes
+        zi, n0, n1, n2 = z[i], normal[i, 0], normal[i, 1], normal[i, 2]
+        good = (inside[i] & math.isfinite(zi) & math.isfinite(n0) & math.isfinite(n1)
+                & math.isfinite(n2))
         ok[i] = good
-        if good:
-            zo[i], muo[i] = z[i], mu[i]
-            no[i, 0], no[i, 1], no[i, 2] = normal[i, 0], normal[i, 1], normal[i, 2]
-        else:
-            zo[i], muo[i] = 0.0, 0.0
-            no[i, 0], no[i, 1], no[i, 2] = 0.0, 0.0, 1.0
+        zo[i] = zi if good else 0.0
+        muo[i] = mu[i] if good else 0.0
+        no[i, 0] = n0 if good else 0.0
+        no[i, 1] = n1 if good else 0.0
+        no[i, 2] = n2 if good else 1.0
     return zo, no, muo, ok
+
+
+@kernel
+def _sanitized(z, normal, mu, inside):
+    """`sanitize_query` without its normals: (z, mu, ok). The stages read the road's own
+    normals only where ok, where they are the sanitized ones."""
+    n = z.shape[0]
+    zo, muo, ok = np.empty(n), np.empty(n), np.empty(n, np.bool_)
+    for i in range(n):                    # no branches: the loop vectorizes
+        zi = z[i]
+        good = (inside[i] & math.isfinite(zi) & math.isfinite(normal[i, 0]) & math.isfinite(normal[i, 1])
+                & math.isfinite(normal[i, 2]))
+        ok[i] = good
+        zo[i] = zi if good else 0.0
+        muo[i] = mu[i] if good else 0.0
+    return zo, muo, ok
 
 
 # -- one-point follower --------------------------------------------------------------------
@@ -187,13 +203,19 @@ def sample_points(c, y, frames, depth_q, xi, w):
     size = m * J * L
     px, py, pz = np.empty(size), np.empty(size), np.empty(size)
     for i in range(m):
+        c0, c1, c2 = c[i, 0], c[i, 1], c[i, 2]
+        x0, x1, x2 = frames[i, 0], frames[i, 1], frames[i, 2]
+        y0, y1, y2 = y[i, 0], y[i, 1], y[i, 2]
+        d0, d1, d2 = depth_q[i] * frames[i, 3], depth_q[i] * frames[i, 4], depth_q[i] * frames[i, 5]
         for j in range(J):
+            t = xi[i, j]
+            a0, a1, a2 = c0 + t * x0, c1 + t * x1, c2 + t * x2
+            k0 = (i * J + j) * L
             for l in range(L):
-                k = (i * J + j) * L + l
-                t = xi[i, j]
-                px[k] = c[i, 0] + t * frames[i, 0] + w[l] * y[i, 0] - depth_q[i] * frames[i, 3]
-                py[k] = c[i, 1] + t * frames[i, 1] + w[l] * y[i, 1] - depth_q[i] * frames[i, 4]
-                pz[k] = c[i, 2] + t * frames[i, 2] + w[l] * y[i, 2] - depth_q[i] * frames[i, 5]
+                wl = w[l]
+                px[k0 + l] = a0 + wl * y0 - d0
+                py[k0 + l] = a1 + wl * y1 - d1
+                pz[k0 + l] = a2 + wl * y2 - d2
     return px, py, pz
 
 
@@ -296,6 +318,7 @@ def volume_contact(c, y, frames, cos0, height0, depth_q, n0, mu0, ok0, phase, pz
     of each strip cut where the road line crosses the circle, exact piece areas, and
     Gauss–Legendre samples (``gauss_t``, ``gauss_w``) for the plane, centroid and mu.
     Returns what `disc_patch` takes (normal, point, penetration, mu) and the volume.
+    The road's normals ``nq`` are read where ``ok`` only (they may be raw answers).
 
     Only what can carry weight is computed: segments outside |ξ| ≤ xi_hi or with the
     road below the deepest chord of the segment (no overlap: zero area and weight),
@@ -485,6 +508,7 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
     """Steps 3–6 of `Enveloping.evaluate` from the lattice samples (cams lowered as `_lower_cams`).
 
     Returns what `disc_patch` takes (normal, point, penetration, mu, on_road) and the volume.
+    The road's normals ``nq`` count where ``ok`` only (they may be raw answers, NaN elsewhere).
     """
     m, K, L, J = c.shape[0], cams.shape[0], w.shape[0], u_lattice.shape[0]
     normal, point = np.empty((m, 3)), np.empty((m, 3))
@@ -494,8 +518,10 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
     xi_pts, w_pts, d_pts = np.empty(K * L), np.empty(K * L), np.empty(K * L)
     area = np.empty(L)
     u, v, lift_v, slope_v = np.empty(J), np.empty(J), np.empty(J), np.empty(J)
+    xw, f_start, f_end = np.empty(J), np.empty(J), np.empty(J)
     seg_ok = np.empty(J - 1, np.bool_)
     dn, mun = np.empty(J), np.empty(J)
+    d_blk, s_blk = np.empty(J * L), np.empty(J * L)
     for k in range(K):
         for l in range(L):
             xi_pts[k * L + l], w_pts[k * L + l] = cams[k], w[l]
@@ -503,6 +529,7 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
     reach_w = np.empty(J)
     for i in range(m):
         w0, w1, w2 = frames[i, 3], frames[i, 4], frames[i, 5]
+        dq = depth_q[i]
         n_valid = 0
         for l in range(L):
             lane_in[l], lane_on[l], xi_in[l], xi_on[l] = 0.0, 0.0, 0.0, 0.0
@@ -515,19 +542,31 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
                 t = min(max(1.0 - (u[j] / reach) ** 2, 0.0), 1.0)      # Enveloping._reach_weight
                 reach_w[j] = t * t
                 cam_in += reach_w[j]
+                xw[j] = reach_w[j] * (cams[k] + u[j])
             for j in range(J - 1):
                 seg_ok[j] = u[j + 1] >= -reach and u[j] <= reach
+                f_start[j] = (v[j] - u[j]) / spacing
+                f_end[j] = (v[j + 1] - u[j]) / spacing
+            blk = (i * K + k) * J * L
+            for q in range(J * L):               # `_chord_depth` of the cam's samples, without branches
+                kk = blk + q
+                na, nb, nc = nq[kk, 0], nq[kk, 1], nq[kk, 2]
+                cosine = max(na * w0 + nb * w1 + nc * w2, MIN_CHORD_COSINE)
+                d = dq + nc * (pz[kk] - z[kk]) / cosine
+                d_blk[q] = d if ok[kk] else NO_ROAD_DEPTH
+            for q in range((J - 1) * L):         # the segments' slopes
+                s_blk[q] = (d_blk[q + L] - d_blk[q]) / spacing
             for l in range(L):
                 cam_on = 0.0
+                x_in, x_on = xi_in[l], xi_on[l]          # the lane's sums, in registers
                 for j in range(J):
-                    kk = ((i * K + k) * J + j) * L + l
-                    dn[j] = _chord_depth(pz[kk], depth_q[i], z[kk], nq[kk, 0], nq[kk, 1], nq[kk, 2], ok[kk],
-                                         w0, w1, w2)
-                    mun[j] = mu[kk]
-                    xi_in[l] += reach_w[j] * (cams[k] + u[j])
+                    dn[j] = d_blk[j * L + l]
+                    mun[j] = mu[blk + j * L + l]
+                    x_in += xw[j]
                     if dn[j] < 0.5 * NO_ROAD_DEPTH:
                         cam_on += reach_w[j]
-                        xi_on[l] += reach_w[j] * (cams[k] + u[j])
+                        x_on += xw[j]
+                xi_in[l], xi_on[l] = x_in, x_on
                 lane_in[l] += cam_in
                 lane_on[l] += cam_on
                 best, best_mu = -math.inf, 0.0
@@ -536,13 +575,13 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
                         continue
                     d0, d1 = dn[j], dn[j + 1]
                     dd, dm = d1 - d0, mun[j + 1] - mun[j]
-                    s = dd / spacing
-                    frac = (v[j] - u[j]) / spacing                      # start
+                    s = s_blk[j * L + l]
+                    frac = f_start[j]                                   # start
                     top = lift_v[j] - (d0 + dd * frac)
                     if top > best:
                         best, best_mu = top, mun[j] + dm * frac
                     if u[j + 1] >= reach:                               # end, at the reach only
-                        frac = (v[j + 1] - u[j]) / spacing
+                        frac = f_end[j]
                         top = lift_v[j + 1] - (d0 + dd * frac)
                         if top > best:
                             best, best_mu = top, mun[j] + dm * frac
@@ -626,6 +665,7 @@ def patch_stencil(at, y, dx, rx, kx, dw, rw, kw, offset):
     K = R * C
     px, py = np.empty(m * K), np.empty(m * K)
     xi, w, tent, hf = np.empty((m, K)), np.empty((m, K)), np.empty((m, K)), np.empty((m, 4))
+    b_col, tent_col = np.empty(C), np.empty(C)
     for i in range(m):
         e0, e1, p0, p1 = _horizontal_frame(y[i, 0], y[i, 1], y[i, 2])
         hf[i, 0], hf[i, 1], hf[i, 2], hf[i, 3] = e0, e1, p0, p1
@@ -633,15 +673,20 @@ def patch_stencil(at, y, dx, rx, kx, dw, rw, kw, offset):
         sw = at[i, 0] * p0 + at[i, 1] * p1
         phx = (sx + offset * dx) % dx
         phw = (sw + offset * dw) % dw
+        for col in range(C):                  # the columns' offsets and tent factors, once a wheel
+            b = kw[col] * dw - phw
+            b_col[col], tent_col[col] = b, max(1.0 - abs(b) / rw, 0.0)
         for r in range(R):
+            a = kx[r] * dx - phx
+            tent_a = max(1.0 - abs(a) / rx, 0.0)
+            ax, ay = at[i, 0] + a * e0, at[i, 1] + a * e1
             for col in range(C):
                 k = r * C + col
-                a = kx[r] * dx - phx
-                b = kw[col] * dw - phw
+                b = b_col[col]
                 xi[i, k], w[i, k] = a, b
-                tent[i, k] = max(1.0 - abs(a) / rx, 0.0) * max(1.0 - abs(b) / rw, 0.0)
-                px[i * K + k] = at[i, 0] + a * e0 + b * p0
-                py[i * K + k] = at[i, 1] + a * e1 + b * p1
+                tent[i, k] = tent_a * tent_col[col]
+                px[i * K + k] = ax + b * p0
+                py[i * K + k] = ay + b * p1
     return px, py, xi, w, tent, hf
 
 
@@ -653,7 +698,7 @@ def patch_fit(z, ok, mu, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge
     base, wgt, zz = np.empty(K), np.empty(K), np.empty(K)
     for i in range(m):
         found = False
-        total = mu_sum = 0.0
+        total = mu_sum = tent_sum = 0.0
         for k in range(K):
             q = i * K + k
             base[k] = tent[i, k] if ok[q] else 0.0
@@ -661,20 +706,21 @@ def patch_fit(z, ok, mu, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge
             found = found or base[k] > 0
             total += base[k]
             mu_sum += base[k] * (mu[q] if ok[q] else 0.0)
-        for k in range(K):
-            wgt[k] = base[k] if found else 1.0      # off the road: a level plane, unused
+            tent_sum += tent[i, k]
         a = b = c = 0.0
-        for _ in range(passes):
-            a, b, c = _solve_plane(wgt, xi[i], w[i], zz, 0.0, 0.0, r0, width, ridge)
+        if found:                                   # off the road the plane is level (not fitted)
             for k in range(K):
-                r = zz[k] - (a + b * xi[i, k] + c * w[i, k])
-                keep = min(max(1.0 + r / bridge, 0.0), 1.0) * min(max(2.0 - r / rise, 0.0), 1.0)
-                wgt[k] = base[k] * keep if found else 1.0
+                wgt[k] = base[k]
+            for p in range(passes):
+                a, b, c = _solve_plane(wgt, xi[i], w[i], zz, 0.0, 0.0, r0, width, ridge)
+                if p == passes - 1:                 # the last pass's weights are not used
+                    break
+                for k in range(K):
+                    r = zz[k] - (a + b * xi[i, k] + c * w[i, k])
+                    keep = min(max(1.0 + r / bridge, 0.0), 1.0) * min(max(2.0 - r / rise, 0.0), 1.0)
+                    wgt[k] = base[k] * keep
         any_ok[i] = found
         mu_o[i] = mu_sum / max(total, 1e-300)
-        tent_sum = 0.0
-        for k in range(K):
-            tent_sum += tent[i, k]
         fade = min(2.0 * total / tent_sum, 1.0)
         b, c = b * fade, c * fade
         if found:
@@ -761,44 +807,46 @@ def contour_contact(c, y, n, frames, cos, pz, z, mu, ok, xi, w, mu_p, plane_ok, 
 
 
 @kernel
-def _cylinder_bottom(c0, c1, c2, e0, e1, p0, p1, cos_g, sin_g, r0, width, x, y):
-    """`geometry.cylinder_bottom` at one point (+inf off the cylinder)."""
-    sx, sy = x - c0, y - c1
-    xi = sx * e0 + sy * e1
-    sp = sx * p0 + sy * p1
-    h2 = r0 * r0 - xi * xi
-    zeta = math.sqrt(max(h2, 0.0))
-    lateral = (sp - zeta * sin_g) / cos_g
-    if h2 > 0 and abs(lateral) <= 0.5 * width + 1e-9:
-        return c2 + sp * sin_g / cos_g - zeta / cos_g
-    return math.inf
-
-
-@kernel
 def line_overlap(c, y, r0, width, px, py, z, ok, outer, along, inner, spacing):
     """`geometry.sampled_overlap` for samples laid out per wheel as [outer][along][inner],
-    lines along the middle index; also whether any sample of the wheel is on the road."""
+    lines along the middle index; also whether any sample of the wheel is on the road.
+
+    The cylinder's bottom is taken at every sample of a wheel first (a loop without
+    branches, which vectorizes), then the lines are walked."""
     m = c.shape[0]
     per = outer * along * inner
     cap, any_ok = np.empty(m), np.empty(m, np.bool_)
+    bottom, top_z = np.empty(per), np.empty(per)
+    half = 0.5 * width + 1e-9
     for i in range(m):
         e0, e1, p0, p1 = _horizontal_frame(y[i, 0], y[i, 1], y[i, 2])
         cos_g = max(y[i, 0] * p0 + y[i, 1] * p1, 1e-6)
         sin_g = y[i, 2]
-        best, found = -math.inf, False
-        for o in range(outer):
+        c0, c1, c2 = c[i, 0], c[i, 1], c[i, 2]
+        found = False
+        for k in range(per):
+            q = i * per + k
+            sx, sy = px[q] - c0, py[q] - c1        # `geometry.cylinder_bottom` (+inf off the cylinder)
+            xi = sx * e0 + sy * e1
+            sp = sx * p0 + sy * p1
+            h2 = r0 * r0 - xi * xi
+            zeta = math.sqrt(max(h2, 0.0))
+            lateral = (sp - zeta * sin_g) / cos_g
+            b = c2 + sp * sin_g / cos_g - zeta / cos_g
+            bottom[k] = b if (h2 > 0) & (abs(lateral) <= half) else math.inf
+            top_z[k] = z[q] if ok[q] else -math.inf
+            found = found | ok[q]
+        best = -math.inf
+        for o in range(outer if along > 0 else 0):
             for s in range(inner):
-                prev_z, prev_b = -math.inf, math.inf
-                for j in range(along):
-                    q = i * per + (o * along + j) * inner + s
-                    zj = z[q] if ok[q] else -math.inf
-                    found = found or ok[q]
-                    bj = _cylinder_bottom(c[i, 0], c[i, 1], c[i, 2], e0, e1, p0, p1, cos_g, sin_g,
-                                          r0, width, px[q], py[q])
-                    if j > 0:
-                        top, low = max(zj, prev_z), min(bj, prev_b)
-                        if math.isfinite(top) and math.isfinite(low):
-                            best = max(best, top - low)
+                k = o * along * inner + s
+                prev_z, prev_b = top_z[k], bottom[k]
+                for j in range(1, along):
+                    k += inner
+                    zj, bj = top_z[k], bottom[k]
+                    top, low = max(zj, prev_z), min(bj, prev_b)
+                    if math.isfinite(top) and math.isfinite(low):
+                        best = max(best, top - low)
                     prev_z, prev_b = zj, bj
         cap[i] = best + spacing * spacing / (8.0 * r0) if cos_g >= LEAN_COS else math.inf
         any_ok[i] = found
@@ -848,7 +896,7 @@ def guard_patch(c, y, radius, width, cap, point, normal, pen, touch):
 # -- staged evaluation: one compiled call between two road queries -----------------------------
 # Each stage is the kernels above called in the order of the methods' `_evaluate_compiled`
 # (same formulas, same results); the road's answers come in raw (`geometry.query_raw`) and are
-# sanitized here as `sanitize_query` does.
+# sanitized here as `sanitize_query` does (`_sanitized`: z and mu; the normals are read where ok only).
 @kernel
 def stencil_stage(centers, spin_axes, dx, rx, kx, dw, rw, kw, offset):
     """Unit spin axes (`unit_axes_if_valid`) and the patch stencil around the centres
@@ -864,7 +912,7 @@ def one_point_plane(c, y, z, normal, mu, inside, hf, xi, w, tent, r0, width, pas
                     cxi, czeta, cw):
     """One-point follower after the stencil query: `patch_fit`, `plane_step` (one iteration) and
     `contour_points`: (n, mu_p, any_ok, frames, cos, px, py, pz)."""
-    z, _, mu, ok = sanitize_query(z, normal, mu, inside)
+    z, mu, ok = _sanitized(z, normal, mu, inside)
     n, height, mu_p, any_ok = patch_fit(z, ok, mu, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge)
     frames, cos, _ = plane_step(c, y, c, n, height, any_ok)
     px, py, pz = contour_points(c, y, frames, cxi, czeta, cw)
@@ -884,7 +932,7 @@ def one_point_contact(c, y, n, frames, cos, pz, z, normal, mu, inside, cxi, cw, 
                       width):
     """One-point follower after the contour query: `contour_contact`, `disc_patch` and the
     guard: (point, normal, pen, in_contact, mu, height, forward, camber, on_road, clamped)."""
-    z, _, mu, ok = sanitize_query(z, normal, mu, inside)
+    z, mu, ok = _sanitized(z, normal, mu, inside)
     point, pen, mu_eff, on_road, cap = contour_contact(c, y, n, frames, cos, pz, z, mu, ok, cxi, cw, mu_p,
                                                        plane_ok, radius)
     p, nn, pen_o, touch, mu_o, height, fwd, cam, clamped = _patch_and_guard(c, y, n, point, pen, mu_eff,
@@ -896,7 +944,7 @@ def one_point_contact(c, y, n, frames, cos, pz, z, normal, mu, inside, cxi, cw, 
 def _sampled_centre(c, y, z, normal, mu, inside, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge):
     """The sampled methods after the stencil query: `patch_fit`, `centre_frames` and the point
     c − depth_q z_w the lattice phase is taken at."""
-    z, _, mu, ok = sanitize_query(z, normal, mu, inside)
+    z, mu, ok = _sanitized(z, normal, mu, inside)
     n0, z0, mu0, ok0 = patch_fit(z, ok, mu, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge)
     frames, cos0, height0, depth_q = centre_frames(c, y, z0, n0, r0)
     low = np.empty(c.shape)
@@ -949,10 +997,10 @@ def volume_stage(c, y, px, py, pz, z, normal, mu, inside, n0, mu0, ok0, frames, 
     """Equivalent volume after the lattice query: `line_overlap`, `volume_contact`, `disc_patch`
     and the guard: (point, normal, pen, in_contact, mu, height, forward, camber, on_road,
     clamped, volume)."""
-    z, nq, mu, ok = sanitize_query(z, normal, mu, inside)
+    z, mu, ok = _sanitized(z, normal, mu, inside)
     cap, on_road = lattice_cap(c, y, r0, width, px, py, z, ok, 1, along, strips, spacing, ok0, allowance)
     nn, point, pen, mu_eff, volume = volume_contact(
-        c, y, frames, cos0, height0, depth_q, n0, mu0, on_road, phase, pz, z, nq, mu, ok, xi_l, w, r2, spacing,
+        c, y, frames, cos0, height0, depth_q, n0, mu0, on_road, phase, pz, z, normal, mu, ok, xi_l, w, r2, spacing,
         xi_hi, strip_width, gauss_t, gauss_w, table_volume, table_pen, half_length, width, fit_ridge)
     p, n_o, pen_o, touch, mu_o, height, fwd, cam, clamped = _patch_and_guard(c, y, nn, point, pen, mu_eff,
                                                                              on_road, r0, width, cap)
@@ -966,10 +1014,10 @@ def enveloping_stage(c, y, px, py, pz, z, normal, mu, inside, n0, mu0, ok0, fram
     """Enveloping after the lattice query: `line_overlap`, `enveloping_contact`, `disc_patch`
     and the guard: (point, normal, pen, in_contact, mu, height, forward, camber, on_road,
     clamped, volume)."""
-    z, nq, mu, ok = sanitize_query(z, normal, mu, inside)
+    z, mu, ok = _sanitized(z, normal, mu, inside)
     cap, on_any = lattice_cap(c, y, r0, width, px, py, z, ok, 2, along, lanes, spacing, ok0, allowance)
     nn, point, pen, mu_eff, on_road, volume = enveloping_contact(
-        c, y, frames, cos0, depth_q, n0, mu0, on_any, phase, pz, z, nq, mu, ok, cams, w, r_lane, u_lattice,
+        c, y, frames, cos0, depth_q, n0, mu0, on_any, phase, pz, z, normal, mu, ok, cams, w, r_lane, u_lattice,
         reach, a_e, b_e, c_e, l_s, width, lane_width, spacing, table_volume, table_pen, fit_ridge, r0)
     p, n_o, pen_o, touch, mu_o, height, fwd, cam, clamped = _patch_and_guard(c, y, nn, point, pen, mu_eff,
                                                                              on_road, r0, width, cap)
