@@ -11,7 +11,7 @@ checks of one step (`tireroad.vehicle.monitor`, part of every full loop); the co
 and 16 vehicles stepped in turn in one process (each `Simulation` has its own PyBullet
 client); and the memory a run takes (RSS growth). The real-time factor is simulated time
 over the CPU time of this process (``time.process_time``; wall time on a shared machine is
-noisier). Goals, of the floor: one-point >= 0.70, equivalent volume and enveloping >= 0.35.
+noisier), of the best of bursts of `BURST_STEPS` steps (`best_burst_us`), the floor's too. Goals, of the floor: one-point >= 0.70, equivalent volume and enveloping >= 0.35.
 
 The floor's PyBullet calls per step are the loop's: getBasePositionAndOrientation,
 getBaseVelocity, getMatrixFromQuaternion, getJointStates (all joints at once), one
@@ -41,10 +41,28 @@ CRG_ROAD = "iso8608_class_d.crg"
 FLEET = (1, 4, 16)
 DT = 1e-3
 WARMUP_STEPS = 20
+BURST_STEPS = 250               # steps timed together (`best_burst_us`)
+MIN_BURSTS = 5
+
+
+def best_burst_us(burst, seconds: float) -> tuple[float, float]:
+    """(best, median) CPU us per step of ``burst()`` (one call: `BURST_STEPS` steps) over
+    about ``seconds`` simulated s, at least `MIN_BURSTS` bursts. The best burst is the cost
+    with nothing else in the way (as the contact rows measure it): on a shared 2-core
+    machine a neighbour's load lands in some bursts of a case and not in others, and a mean
+    of one short run then compares luck, not code. The median says how far typical bursts are."""
+    n = max(MIN_BURSTS, int(round(seconds / (BURST_STEPS * DT))))
+    times = []
+    for _ in range(n):
+        t0 = time.process_time()
+        burst()
+        times.append((time.process_time() - t0) / BURST_STEPS * 1e6)
+    return min(times), float(np.median(times))
 
 
 def bare_loop_rtf(vehicle, seconds: float) -> float:
-    """Real-time factor of the PyBullet loop alone (no contact, no tire model)."""
+    """Real-time factor of the PyBullet loop alone (no contact, no tire model), from its best
+    burst (`best_burst_us`)."""
     from tireroad.vehicle.multibody import MultibodyVehicle
     from tireroad.vehicle.simulation import Simulation
 
@@ -55,9 +73,8 @@ def bare_loop_rtf(vehicle, seconds: float) -> float:
     susp_model = Simulation.__new__(Simulation)          # only for suspension_forces
     susp_model.vehicle = vehicle
     Simulation._setup_suspension(susp_model)
-    n = int(seconds / DT)
 
-    def steps(count):
+    def steps(count=BURST_STEPS):
         for _ in range(count):
             mb.chassis_state()
             ws = mb.wheel_states()
@@ -67,11 +84,9 @@ def bare_loop_rtf(vehicle, seconds: float) -> float:
             mb.step()
 
     steps(WARMUP_STEPS)             # untimed: loads the compiled kernels, as settling does for the full loop
-    t0 = time.process_time()
-    steps(n)
-    cpu = time.process_time() - t0
+    best, _ = best_burst_us(steps, seconds)
     mb.close()
-    return seconds / cpu
+    return 1e3 / best
 
 
 class _TimedPyBullet:
@@ -128,20 +143,26 @@ def pybullet_calls_us(vehicle, seconds: float) -> dict[str, float]:
 
 
 def full_loop_rtf(vehicle, road, contact: str, seconds: float, start=(0.0, 0.0, 0.0),
-                  channels=False) -> tuple[float, float]:
-    """``start`` None: the road's default start."""
-    """(real-time factor, us per step) of the full loop over ``seconds`` at 36 km/h."""
+                  channels=False) -> tuple[float, float, float]:
+    """(real-time factor, us per step, median burst's us per step) of the full loop at 36 km/h
+    from its best burst (`best_burst_us`), ``start`` None: the road's default start. With
+    ``channels`` (a CSV path) the cost of a whole run instead, after one untimed flush (the
+    rows are written a chunk at a time: a best burst would leave the writes out)."""
     from tireroad.vehicle.driver import make_maneuver
     from tireroad.vehicle.simulation import Simulation
 
     with Simulation(vehicle, road, make_maneuver("constant", 36.0), contact=contact, dt=DT,
                     settle_time=0.1, channels=channels, start=start) as sim:
         sim.settle()
-        n = int(seconds / DT)
-        t0 = time.process_time()
-        sim.run(n * DT)
-        cpu = time.process_time() - t0
-    return seconds / cpu, cpu / n * 1e6
+        if channels:
+            sim.run(sim.writer.chunk_rows * DT)           # untimed: the first flush compiles its kernel
+            n = int(seconds / DT)
+            t0 = time.process_time()
+            sim.run(n * DT)
+            us = (time.process_time() - t0) / n * 1e6
+            return 1e3 / us, us, us
+        best, median = best_burst_us(lambda: sim.run(BURST_STEPS * DT), seconds)
+    return 1e3 / best, best, median
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -151,7 +172,7 @@ def run(quick: bool = False) -> list[dict]:
     from tireroad.vehicle.model import load_vehicle
     from tireroad.benchmarks.roads import terrain_mesh
 
-    seconds = 0.5 if quick else 2.0
+    seconds = 0.5 if quick else 4.0
     vehicle = load_vehicle(VEHICLE)
     floor = bare_loop_rtf(vehicle, seconds)
     rows = [{"case": "bare PyBullet loop, passenger car, no tire model", "value": floor, "unit": "x real time",
@@ -171,21 +192,23 @@ def run(quick: bool = False) -> list[dict]:
     for label, road, start in roads:
         for method in METHODS:
             try:
-                rtf, us = full_loop_rtf(vehicle, road, method, seconds, start)
+                rtf, us, median = full_loop_rtf(vehicle, road, method, seconds, start)
             except ModuleNotFoundError as exc:
                 rows.append({"case": f"{method} on {label}", "value": float("nan"), "unit": "x real time",
                              "note": f"not available: {exc.name}"})
                 continue
             rows.append({"case": f"{method} on {label}", "value": rtf, "unit": "x real time",
-                         "note": f"{us:.0f} us/step, {us - 1e3 / floor:.0f} us beyond the floor"})
+                         "note": f"{us:.0f} us/step, {us - 1e3 / floor:.0f} us beyond the floor "
+                                 f"(best burst; median {median:.0f})"})
             ratio = rtf / floor
             rows.append({"case": f"{method} on {label}, ratio to the floor", "value": ratio, "unit": "of floor",
                          "note": f"goal >= {GOALS[method]:.2f}: {'met' if ratio >= GOALS[method] else 'NOT met'}"})
     with tempfile.TemporaryDirectory() as tmp:
-        rtf, us = full_loop_rtf(vehicle, roads[0][1], "one_point", seconds,
-                                channels=Path(tmp) / "channels.csv")
+        rtf, us, _ = full_loop_rtf(vehicle, roads[0][1], "one_point", seconds,
+                                   channels=Path(tmp) / "channels.csv")
     rows.append({"case": "one_point on flat 2D road, every step to channels.csv", "value": rtf,
-                 "unit": "x real time", "note": f"{us:.0f} us/step with {len(_names())} channels"})
+                 "unit": "x real time", "note": f"{us:.0f} us/step with {len(_names())} channels "
+                                                "(a whole run's mean, its writes included)"})
     from tireroad import jit
     rows.append({"case": "plausibility monitor, 4 wheels, one step", "value": monitor_us(vehicle),
                  "unit": "us/step", "note": "compiled" if jit.ENABLED else "numpy (numba off)"})
