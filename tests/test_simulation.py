@@ -269,6 +269,19 @@ def test_ackermann_and_powertrain_split(car):
     np.testing.assert_allclose(pt.brake(20000.0), [3150, 3150, 1350, 1350])
 
 
+def test_steer_targets_are_ackermann_angles_of_the_steered_joints(car):
+    """The loop's steering targets (`steer_targets`) are `ackermann_angles` at the steering
+    joints' corners, to the bit, for the front-steered car and an all-wheel-steered one."""
+    import dataclasses
+    from tireroad.vehicle.driver import ackermann_angles, steer_targets
+
+    four = dataclasses.replace(car, axles=tuple(dataclasses.replace(a, steered=True) for a in car.axles))
+    for vehicle, slots in ((car, [0, 1]), (four, [0, 1, 2, 3])):
+        targets = steer_targets(vehicle)
+        for d in np.linspace(-0.6, 0.6, 25):
+            assert targets(float(d)) == ackermann_angles(float(d), vehicle)[slots].tolist()
+
+
 def test_straight_holds_the_world_line_at_the_lateral_offset(car, flat):
     # start on y = 1.0 m with lateral_offset 1.0: the line is the world line y = 1.0, not 2.0
     with Simulation(car, flat, make_maneuver("straight", 50.0, lateral_offset=1.0), settle_time=0.2,

@@ -413,15 +413,29 @@ def ackermann_angles(steer: float, vehicle) -> np.ndarray:
     the Ackermann share (1: both wheels on circles about the rear-axle centre line).
     """
     out = np.zeros(4)
-    L = vehicle.wheelbase
-    sd, cd = math.sin(steer), math.cos(steer)
     for i, ax in enumerate(vehicle.axles):
-        if not ax.steered:
-            continue
-        half = vehicle.steering.ackermann * ax.track / 2.0
-        out[2 * i] = math.atan2(L * sd, L * cd - half * sd)       # left
-        out[2 * i + 1] = math.atan2(L * sd, L * cd + half * sd)   # right
+        if ax.steered:
+            out[2 * i:2 * i + 2] = ackermann_pair(steer, vehicle.wheelbase, vehicle.steering.ackermann * ax.track / 2.0)
     return out
+
+
+def ackermann_pair(steer: float, wheelbase: float, half: float) -> tuple[float, float]:
+    """(left, right) road-wheel angles rad of one steered axle (`ackermann_angles`), ``half`` m
+    the Ackermann share times half the track."""
+    sd, cd = math.sin(steer), math.cos(steer)
+    return (math.atan2(wheelbase * sd, wheelbase * cd - half * sd),
+            math.atan2(wheelbase * sd, wheelbase * cd + half * sd))
+
+
+def steer_targets(vehicle):
+    """A function of the mean angle giving the steering joints' targets, a list in the
+    multibody's steering-joint order (the steered axles front to back, left then right): the
+    per-step form of `ackermann_angles`, with the vehicle's constants taken once."""
+    axles = [(vehicle.wheelbase, vehicle.steering.ackermann * ax.track / 2.0) for ax in vehicle.axles if ax.steered]
+
+    def targets(steer: float) -> list[float]:
+        return [a for wheelbase, half in axles for a in ackermann_pair(steer, wheelbase, half)]
+    return targets
 
 
 class Powertrain:

@@ -439,8 +439,11 @@ class MultibodyVehicle:
         """Road-wheel angles (4,) rad (+ left); unsteered corners ignored; kept until changed."""
         if not self.steer_joints:
             return
-        targets = np.asarray(angles, float)[self._steer_slots].tolist()
-        if targets == self._last_steer:
+        self.set_steer_targets(np.asarray(angles, float)[self._steer_slots].tolist())
+
+    def set_steer_targets(self, targets: list) -> None:
+        """`set_steer` of the steering joints' angles alone, a list in ``steer_joints`` order."""
+        if not self.steer_joints or targets == self._last_steer:
             return
         self.p.setJointMotorControlArray(self.body, self.steer_joints, self.p.POSITION_CONTROL,
                                          targetPositions=targets, physicsClientId=self.client, **self._steer_servo)

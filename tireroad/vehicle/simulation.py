@@ -47,7 +47,7 @@ from tireroad.formats.channels import ChannelWriter
 from tireroad.contact import make_contact
 from tireroad.contact.fused import method_record
 from tireroad.roads.compiled import record_of
-from tireroad.vehicle.driver import Controls, Driver, DriverInput, Maneuver, Powertrain, ackermann_angles, make_maneuver
+from tireroad.vehicle.driver import Controls, Driver, DriverInput, Maneuver, Powertrain, make_maneuver, steer_targets
 from tireroad.errors import SimulationError
 from tireroad.tire.fiala import Fiala, TransientState, non_finite_input_error
 from tireroad.vehicle.monitor import Monitor
@@ -601,6 +601,7 @@ class Simulation:
         self.driver = Driver(maneuver, vehicle, *self.start, path=path)
         self.warnings: list[str] = self._circle_warnings()
         self.powertrain = Powertrain(vehicle)
+        self._steer_targets = steer_targets(vehicle)
         self._power = self.powertrain.kernel_constants()
         self.record_every = record_every
         names, units = channel_layout()
@@ -958,7 +959,7 @@ class Simulation:
         PyBullet's motors until changed)."""
         last = self._commanded
         if controls.steer != last.get("steer"):
-            self.mb.set_steer(ackermann_angles(controls.steer, self.vehicle))
+            self.mb.set_steer_targets(self._steer_targets(controls.steer))
             last["steer"] = controls.steer
         self._set_brake_total(controls.brake_torque)
 
