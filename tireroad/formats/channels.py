@@ -297,13 +297,20 @@ def _rounded(s, margin):
 
 
 @_inlined
+def _put_minus(out, p, x):
+    """Write '-' at out[p] if x's sign bit is set (-0.0 too, as C's printf); return the next position."""
+    if math.copysign(1.0, x) < 0:
+        out[p] = 45
+        p += 1
+    return p
+
+
+@_inlined
 def _put_g(out, p, x):
     """Write x as VALUE_FORMAT (%.7g) at out[p]; return the end position, or -1 when uncertain."""
     if not math.isfinite(x):
         return _put_special(out, p, x)
-    if math.copysign(1.0, x) < 0:
-        out[p] = 45
-        p += 1
+    p = _put_minus(out, p, x)
     a = abs(x)
     if a == 0.0:
         out[p] = 48
@@ -390,9 +397,7 @@ def _put_f(out, p, x):
     """Write x as TIME_FORMAT (%.6f) at out[p]; return the end position, or -1 when uncertain."""
     if not math.isfinite(x):
         return _put_special(out, p, x)
-    if math.copysign(1.0, x) < 0:
-        out[p] = 45
-        p += 1
+    p = _put_minus(out, p, x)
     a = abs(x)
     if a >= _FIXED_LIMIT:
         return -1
