@@ -780,6 +780,17 @@ class Simulation:
             self.monitor if check else None, call)
         if not ok:
             return None, None
+        self._packed = vec, sca
+        return self._step_loads(which, index, value, basis, (vec[VEC_FORCE], vec[VEC_MOMENT]), sca,
+                                flags[FLAG_TOUCHING], fresh, vec[VEC_POINT], vec[VEC_NORMAL], sca[SCA_MU],
+                                flags[FLAG_ON_ROAD], flags[FLAG_CLAMPED], ws, implicit, check), sca[SCA_DRIVE]
+
+    def _step_loads(self, which, index, value, basis, world, sca, touching, fresh, point, normal, mu, on_road,
+                    clamped, ws, implicit, check) -> StepLoads:
+        """`StepLoads` of a compiled step's answer (its non-finite Fiala input raised): ``world``
+        the force and moment (N, N m, world), ``sca`` `tire_step`'s rows (the packed answer of
+        `contact_tire_step` begins with the same rows)."""
+        h = self._implicit
         self._fresh = fresh if check else None
         if which >= 0:
             raise non_finite_input_error(which, index, value)
@@ -787,24 +798,8 @@ class Simulation:
             h.memory = sca[SCA_MEMORY]
             h.vx, h.vy, h.fx, h.fy = h.memory
         self.suspension_force = sca[SCA_SUSPENSION]
-        self._packed = vec, sca
-        return StepLoads(vec[VEC_FORCE], vec[VEC_MOMENT], vec[VEC_POINT], vec[VEC_NORMAL], sca[SCA_PEN], sca[SCA_FZ],
-                         sca[SCA_KAPPA], sca[SCA_ALPHA], sca[SCA_MU], flags[FLAG_TOUCHING], flags[FLAG_ON_ROAD],
-                         ws.centers, ws.spin_axes, basis, flags[FLAG_CLAMPED]), sca[SCA_DRIVE]
-
-    def _step_loads(self, which, index, value, basis, world, sca, touching, fresh, point, normal, mu, on_road,
-                    clamped, ws, implicit, check) -> StepLoads:
-        """`StepLoads` of a compiled step's answer (its non-finite Fiala input raised)."""
-        h = self._implicit
-        self._fresh = fresh if check else None
-        if which >= 0:
-            raise non_finite_input_error(which, index, value)
-        if implicit:
-            h.memory = sca[5:9]
-            h.vx, h.vy, h.fx, h.fy = sca[5], sca[6], sca[7], sca[8]
-        self.suspension_force = sca[4]
-        return StepLoads(world[0], world[1], point, normal, sca[0], sca[1], sca[2], sca[3], mu, touching,
-                         on_road, ws.centers, ws.spin_axes, basis, clamped)
+        return StepLoads(world[0], world[1], point, normal, sca[SCA_PEN], sca[SCA_FZ], sca[SCA_KAPPA],
+                         sca[SCA_ALPHA], mu, touching, on_road, ws.centers, ws.spin_axes, basis, clamped)
 
     def _patches(self, ws):
         """The contact methods' answers for the four wheels: point, normal, penetration, mu,
