@@ -230,4 +230,4 @@ def test_compiled_nearest_walks_as_the_python_one(closed, monkeypatch):
         m.setattr(jit, "ENABLED", False)
         want = [python.nearest(px, py) for px, py in pts]
     np.testing.assert_allclose(np.array(got), np.array(want), rtol=0, atol=1e-12)
-    assert compiled._hint == python._hint
+    assert compiled._hint[0] == python._hint[0]

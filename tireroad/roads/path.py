@@ -68,8 +68,7 @@ class Path:
         self.centre_offset = 0.0        # m: the road's middle to the left of the path (default offset)
         self.unbounded = (False, False)  # the road goes on before the first / after the last point
         self.heading = np.arctan2(np.diff(y), np.diff(x))          # (M-1,) per segment
-        self._hint = None                # nearest vertex of the last `nearest` call
-        self._hint_array = None          # the same for `nearest_kernel` (made on first use)
+        self._hint = np.array([-1], np.int64)   # nearest vertex of the last `nearest` call (-1: none)
         self._seg_hint = 0               # segment of the last `point_at` call
         self._xl, self._yl, self._sl = x.tolist(), y.tolist(), self.s.tolist()
 
@@ -179,15 +178,10 @@ class Path:
         two segments at that vertex.
         """
         if jit.ENABLED:
-            hint = self._hint_array
-            if hint is None:
-                hint = self._hint_array = np.array([-1 if self._hint is None else self._hint], np.int64)
-            s, e = nearest_kernel(self.x, self.y, self.s, self.closed, hint, float(x), float(y), MAX_WALK)
-            self._hint = int(hint[0])
-            return s, e
+            return nearest_kernel(self.x, self.y, self.s, self.closed, self._hint, float(x), float(y), MAX_WALK)
         xl, yl, n = self._xl, self._yl, len(self._xl)
-        k = self._hint
-        if k is None:
+        k = int(self._hint[0])
+        if k < 0:
             k = int(np.argmin((self.x - x) ** 2 + (self.y - y) ** 2))
         else:
             d = (xl[k] - x) ** 2 + (yl[k] - y) ** 2
@@ -208,7 +202,7 @@ class Path:
                         break
                 if moved:
                     break
-        self._hint = k
+        self._hint[0] = k
         out, dist = (math.nan, math.nan), math.inf
         for i in (k - 1, k):
             i = i % (n - 1) if self.closed else min(max(i, 0), n - 2)

@@ -369,20 +369,15 @@ class Driver:
         drive, brake, target = self.speed_control(obs.t, obs.speed, dt)
         return Controls(steer, drive, brake, target)
 
-
     def _follow(self, obs: DriverInput) -> tuple[float, float, float]:
         """The path follower's step in one compiled call (`follow_kernel`): the CG's station
         and lateral error on the path (``track.nearest``) and `preview_steer`, with the
         paths' search hints kept as the Python methods keep them."""
-        path, pursued = self.path, self._pursued
-        for p in (path, pursued):
-            if p._hint_array is None:
-                p._hint_array = np.array([-1 if p._hint is None else p._hint], np.int64)
-        station, lateral, steer, seg = follow_kernel(
-            path.x, path.y, path.s, path.closed, path._hint_array, pursued._hint_array, path._seg_hint,
+        path = self.path
+        station, lateral, steer, path._seg_hint = follow_kernel(
+            path.x, path.y, path.s, path.closed, path._hint, self._pursued._hint, path._seg_hint,
             float(obs.x), float(obs.y), float(obs.yaw), float(obs.speed), self.rear,
             float(self.m.params["preview_time"]), self.vehicle.wheelbase, MIN_PREVIEW, MAX_WALK)
-        path._hint, pursued._hint, path._seg_hint = int(path._hint_array[0]), int(pursued._hint_array[0]), seg
         return station, lateral, steer
 
 
