@@ -408,9 +408,7 @@ def ackermann_angles(steer: float, vehicle) -> np.ndarray:
     the Ackermann share (1: both wheels on circles about the rear-axle centre line).
     """
     out = np.zeros(4)
-    for i, ax in enumerate(vehicle.axles):
-        if ax.steered:
-            out[2 * i:2 * i + 2] = ackermann_pair(steer, vehicle.wheelbase, vehicle.steering.ackermann * ax.track / 2.0)
+    out[vehicle.steered] = steer_targets(vehicle)(steer)
     return out
 
 
@@ -423,9 +421,9 @@ def ackermann_pair(steer: float, wheelbase: float, half: float) -> tuple[float, 
 
 
 def steer_targets(vehicle):
-    """A function of the mean angle giving the steering joints' targets, a list in the
-    multibody's steering-joint order (the steered axles front to back, left then right): the
-    per-step form of `ackermann_angles`, with the vehicle's constants taken once."""
+    """A function of the mean angle giving the steered corners' road-wheel angles, a list in
+    corner order (the multibody's steering joints: the steered axles front to back, left then
+    right): `ackermann_angles` without the unsteered corners, the vehicle's constants taken once."""
     axles = [(vehicle.wheelbase, vehicle.steering.ackermann * ax.track / 2.0) for ax in vehicle.axles if ax.steered]
 
     def targets(steer: float) -> list[float]:

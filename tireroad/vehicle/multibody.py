@@ -437,8 +437,6 @@ class MultibodyVehicle:
 
     def set_steer(self, angles: np.ndarray) -> None:
         """Road-wheel angles (4,) rad (+ left); unsteered corners ignored; kept until changed."""
-        if not self.steer_joints:
-            return
         self.set_steer_targets(np.asarray(angles, float)[self._steer_slots].tolist())
 
     def set_steer_targets(self, targets: list) -> None:
