@@ -8,9 +8,6 @@ must give the same bits as the answers `sanitize_query` cleaned, for every metho
 grid road with random poses.
 """
 
-import warnings
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -20,17 +17,9 @@ from tireroad.contact import kernels as K
 from tireroad.contact.fused import method_record
 from tireroad.roads import rough
 
-ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("one_point", "equivalent_volume", "enveloping")
 
 pytestmark = pytest.mark.skipif(not jit.ENABLED, reason="compiled stages only (TIREROAD_JIT=0)")
-
-
-@pytest.fixture(scope="module")
-def tire():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return tr.load_tire(ROOT / "vehicles/tires/passenger_235_45r17.tir")
 
 
 @pytest.fixture(scope="module")

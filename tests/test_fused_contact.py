@@ -7,7 +7,6 @@ an OpenCRG road on a curved reference line, meshes, 2D roads (rotated and offset
 random poses (yaw, camber, overlap 0..60 mm, wheels half off the road).
 """
 
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -28,13 +27,6 @@ FIELDS = ("point", "normal", "penetration", "in_contact", "mu", "on_road", "effe
           "camber_slope", "volume", "clamped")
 
 pytestmark = pytest.mark.skipif(not jit.ENABLED, reason="the fused path is compiled only (TIREROAD_JIT=0)")
-
-
-@pytest.fixture(scope="module")
-def tire():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return tr.load_tire(ROOT / "vehicles/tires/passenger_235_45r17.tir")
 
 
 @pytest.fixture(scope="module")
