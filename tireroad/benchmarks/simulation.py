@@ -11,7 +11,8 @@ checks of one step (`tireroad.vehicle.monitor`, part of every full loop); the co
 and 16 vehicles stepped in turn in one process (each `Simulation` has its own PyBullet
 client); and the memory a run takes (RSS growth). The real-time factor is simulated time
 over the CPU time of this process (``time.process_time``; wall time on a shared machine is
-noisier), of the best of bursts of `BURST_STEPS` steps (`best_burst_us`), the floor's too. Goals, of the floor: one-point >= 0.70, equivalent volume and enveloping >= 0.35.
+noisier), of the best of bursts of `BURST_STEPS` steps (`best_burst_us`), the floor's too.
+Goals, of the floor: one-point >= 0.70, equivalent volume and enveloping >= 0.35.
 
 The floor's PyBullet calls per step are the loop's: getBasePositionAndOrientation,
 getBaseVelocity, getMatrixFromQuaternion, getJointStates (all joints at once), one
