@@ -47,21 +47,29 @@ one-sided at the borders and at holes, turned into x-y with the heading and curv
 at (u, v)), friction 1. The kernels run as plain Python when numba is missing
 (`tireroad.jit`); `CrgRoad` then takes its pycrg path.
 
-Speed (numba): calls between compiled functions that pass arrays cost tens of
-nanoseconds each (reference counting), more than a point's arithmetic, so the hot
-loops are written flat and called once per query; the faithful per-point cores
-(`_z_at`, `_index_v`, `_pk_at`) serve the rest. In the hot loops the scalars are read
-into locals once per call, what is the same for every point is tabulated at load
-(`search_directions`), a reference point's entries sit side by side in its row of
-``line``, and the four difference heights of a point are no searches: they are taken
-at u +- h_u, v +- h_v of the centre's (u, v), mostly from the centre's cell. The query
-is three passes: the search (`crg_xy_to_uv`), a lean pass over the points in the core
-whose difference steps stay in their cell, most of a contact patch (`_core_pass`), and
-the full path for the rest (`_full_pass`: road edges, holes, border modes, cell edges),
-the same formulas in the same order, so the same bits (one loop for all cases spills
-registers at every point). A curved query costs more than a straight one by the search
-(three walk steps, the interpolation's division, the history) and the banking terms;
-the rest is the grid's arithmetic.
+Speed (numba): a call between compiled functions that passes arrays costs 100-200 ns
+(the callee takes a reference to each array and drops it on return), more than a
+few points' arithmetic, so the hot loops are written flat, the query's passes are
+inlined into it (`_inlined`) and the heights of its rare cases are written out in its
+full path rather than called; the faithful per-point cores (`_z_at`, `_index_v`,
+`_pk_at`) serve the rest. In the hot loops the scalars are read into locals once per
+call, what is the same for every point is tabulated at load (`search_directions`), a
+reference point's entries sit side by side in its row of ``line``, and the four
+difference heights of a point are no searches: they are taken at u +- h_u, v +- h_v of
+the centre's (u, v), mostly from the centre's cell. The query is three passes: the
+search (`crg_xy_to_uv`), a lean pass over the points in the core whose difference
+steps stay in their cell, most of a contact patch (`_core_pass`), and the full path for
+the rest (`_full_pass`: road edges, holes, border modes, cell edges), the same formulas
+in the same order, so the same bits (one loop for all cases, or the search and the lean
+pass in one, spills registers at every point). Where a shortcut replaces one of
+OpenCRG's operations it gives the same double: the search's second interpolation term
+is the negated product its walk took at the answer's index; the lean pass tests a
+difference step against the cell's edges by the fraction where a margin shows that the
+full path's test holds (`_core_margins`), and looks for a point's long-section cell
+(uneven spacing) in the last point's and its neighbours before the bins. A curved query
+costs more than a straight one by the search (three walk steps, the interpolation's
+division, the history) and by the banking and stretch terms (1 / (1 - kappa v): a
+division); the rest is the grid's arithmetic.
 """
 
 from __future__ import annotations
@@ -72,6 +80,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from tireroad import jit
+
+
+def _inlined(func):
+    """`jit.kernel`, but inlined into its compiled callers (numba's ``inline="always"``).
+
+    A compiled call that passes arrays costs 100-200 ns: the callee takes a reference to
+    each array on entry and drops it on return. Inlined, the passes of `crg_query_kernel`
+    cost nothing to call; called from Python (the tests), they compile on their own.
+    """
+    if jit.numba is None:
+        return func
+    return jit.numba.njit(inline="always", cache=True, nogil=True, error_model="numpy")(func)
 
 # Border modes (OpenCRG's dCrgBorderMode*)
 BORDER_NONE, BORDER_ZERO, BORDER_KEEP, BORDER_REPEAT, BORDER_REFLECT = 0, 1, 2, 3, 4
@@ -657,7 +677,7 @@ def crg_uv_to_pk(u, v, z, vgrid, line, par, flags):
     return phi, curv
 
 
-@jit.kernel
+@_inlined
 def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, hist_state):
     """crgEvalxy2uvPtr on arrays: (u, v) in m of world points, in order, the history carried
     from one point to the next (and to the next call).
@@ -749,15 +769,20 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
         if endless:                                   # the same walk again: OpenCRG loops for ever
             uo[p], vo[p] = math.nan, math.nan
             continue
+        # the product at `index` (its normal, P_(index+1) - P_(index-1)): the forward walk's last
+        # one, or the backward walk's at index + 1 (the same doubles: `search_directions`)
+        at_index, known = prod, True
         while True:                                   # back while P is behind the normal at index - 1
             xxx1, yyy1 = px - line[index - 1, L_X], py - line[index - 1, L_Y]
             prod = xxx1 * line[index, L_BACK_X] + yyy1 * line[index, L_BACK_Y]
             if prod < 0.0:
                 if index > 1:
                     index -= 1
+                    at_index = prod
                 elif closed:
                     if t_prod != 0.0:
                         break
+                    known = False
                     last = nu - 1
                     t_prod = ((px - line[last, L_X]) * (line[last, L_X] - line[last - 1, L_X])
                               + (py - line[last, L_Y]) * (line[last, L_Y] - line[last - 1, L_Y]))
@@ -773,7 +798,9 @@ def crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, h
         if nxt >= nu:
             nxt = nu - 1
         ta = prod * line[index, L_INV_TA]
-        tb = (line[index, L_FWD_X] * (line[index, L_X] - px) + line[index, L_FWD_Y] * (line[index, L_Y] - py)) * line[index, L_INV_TB]
+        if not known:                                 # (a closed line's walk round its start)
+            at_index = (px - line[index, L_X]) * line[index, L_FWD_X] + (py - line[index, L_Y]) * line[index, L_FWD_Y]
+        tb = -at_index * line[index, L_INV_TB]        # OpenCRG's (P_index - P).normal: the same double
         du = ta / (ta + tb) * du_cell
         u = (index - 1) * du_cell + du + u0
         # past either end: extrapolated along the end's heading (past the closed range of a
@@ -813,28 +840,14 @@ def _cell(f, n):
 
 
 @jit.kernel
-def _core_z(u, v, z, vgrid, line, par, vbin, nu, nv, even, bank_on):
-    """`_z_at` inside OpenCRG's core (u_min <= u <= u_max, v in the core v range) without
-    smoothing or a closed line: the cell, the bilinear form, elevation and banking."""
-    iu, fu = _cell((u - par[P_U0]) / par[P_DU], nu)
-    if even:
-        iv, fv = _cell((v - par[P_V0]) / par[P_DV], nv)
-    else:
-        iv = vbin[min(max(int((v - vgrid[0, 0]) * par[P_VBIN_INV]), 0), vbin.shape[0] - 1)]
-        while iv > 0 and v < vgrid[0, iv]:
-            iv -= 1
-        while iv < nv - 2 and v >= vgrid[0, iv + 1]:
-            iv += 1
-        fv = min(max((v - vgrid[0, iv]) * vgrid[1, iv], 0.0), 1.0)
-    z00 = z[iu, iv]
-    z10 = z[iu + 1, iv] - z00
-    z01 = z[iu, iv + 1]
-    z11 = z[iu + 1, iv + 1] - (z10 + z01)
-    z01 -= z00
-    out = (z11 * fv + z10) * fu + z01 * fv + z00 + (line[iu, L_REFZ] + fu * (line[iu + 1, L_REFZ] - line[iu, L_REFZ]))
-    if bank_on:
-        out += (line[iu, L_BANK] + fu * (line[iu + 1, L_BANK] - line[iu, L_BANK])) * v
-    return out
+def _core_margins(step, lo, hi, inv):
+    """The fractions of a cell (-) between which a step of ``step`` cells either way stays in
+    the cell (positions in [lo, hi], m, cells ``1 / inv`` m wide), with a margin: there the
+    full path's test (the step's ends, clipped to the road, in cells from ``lo``, against the
+    cell's index) is true, whatever its rounding (a few ulp of the position in cells; the
+    margin, 1e-6 cells and 1e-12 of the range, is orders of magnitude more)."""
+    margin = 1e-6 + 1e-12 * (abs(lo) + abs(hi)) * inv
+    return step + margin, 1.0 - step - margin
 
 
 @jit.kernel
@@ -850,7 +863,7 @@ def _stretch(curv, v):
     return 1.0 / (1.0 - curv * v) if curv != 0.0 else 1.0
 
 
-@jit.kernel
+@_inlined
 def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside):
     """The points of `crg_query_kernel` that its shortcut answers from their own cell alone:
     answered here into ``zq``, ``normal``, ``mu``, ``inside`` (m, -, -, -); the rest listed
@@ -879,6 +892,8 @@ def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu,
     lo_v, hi_v = max(v0 - tol, cv0), min(v1 + tol, par[P_V1])
     zero, one, iv_top = np.uint64(0), np.uint64(1), np.uint64(max(nv - 2, 0))
     iv_last = zero       # the long-section cell of the last point (uneven spacing)
+    fu_lo, fu_hi = _core_margins(hu * inv_du, u0, u1, inv_du)
+    fv_lo, fv_hi = _core_margins(hv * inv_dv, cv0, par[P_V1], inv_dv)
     for p in range(n):
         u, v = uu[p], vv[p]
         if not (u >= u0 and u <= u1 and v >= lo_v and v <= hi_v):
@@ -897,7 +912,12 @@ def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu,
             iv = iv_last
             iv1 = iv + one
             if not (v >= vpos[iv] and v < vpos[iv1]):
-                iv = np.uint64(vbin[min(max(int((v - vpos[0]) * vbin_inv), 0), vbin_last)])
+                if v >= vpos[iv1] and iv < iv_top and v < vpos[iv1 + one]:
+                    iv = iv1                         # the next cell up (mostly, when not the last one)
+                elif v < vpos[iv] and iv > zero and v >= vpos[iv - one]:
+                    iv -= one                        # or down
+                else:
+                    iv = np.uint64(vbin[min(max(int((v - vpos[0]) * vbin_inv), 0), vbin_last)])
                 while iv > zero and v < vpos[iv]:
                     iv -= one
                 while iv < iv_top and v >= vpos[iv + one]:
@@ -906,13 +926,18 @@ def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu,
                 iv1 = iv + one
             fv = min(max((v - vpos[iv]) * vinv[iv], 0.0), 1.0)
             cell_v = np.int64(iv)
-        ua, ub = max(u - hu, u0), min(u + hu, u1)
-        va, vb = max(v - hv, v0), min(v + hv, v1)
+        # the full path's tests whether the difference steps stay in the cell, skipped where the
+        # fraction alone shows they do (`_core_margins`)
         if even:
-            same_v, inv_cell = (va - cv0) * inv_dv >= cell_v and (vb - cv0) * inv_dv <= cell_v + 1, inv_dv
+            inv_cell = inv_dv
+            same_v = (fv >= fv_lo and fv <= fv_hi) or ((max(v - hv, v0) - cv0) * inv_dv >= cell_v
+                                                       and (min(v + hv, v1) - cv0) * inv_dv <= cell_v + 1)
         else:
-            same_v, inv_cell = va >= vpos[iv] and vb <= vpos[iv1], vinv[iv]
-        if not (same_v and (ua - u0) * inv_du >= cell_u and (ub - u0) * inv_du <= cell_u + 1):
+            inv_cell = vinv[iv]
+            same_v = max(v - hv, v0) >= vpos[iv] and min(v + hv, v1) <= vpos[iv1]
+        same_u = (fu >= fu_lo and fu <= fu_hi) or ((max(u - hu, u0) - u0) * inv_du >= cell_u
+                                                   and (min(u + hu, u1) - u0) * inv_du <= cell_u + 1)
+        if not (same_v and same_u):
             pending[npend] = p                       # a step into the next cell
             npend += 1
             continue
@@ -963,8 +988,8 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
     range): inside the core and where both difference points of a direction lie in the
     centre's cell, the difference is that of the cell's bilinear form, (z(b) - z(a)) /
     (b - a) = dz/du of the cell, taken from its four corners once (equal to the two
-    evaluations to round-off); across a cell edge, the two heights (`_core_z`); outside
-    the core, each height is OpenCRG's (`_z_at`).
+    evaluations to round-off); across a cell edge, the two heights (each as `_z_at` in the
+    core); outside the core, each height is OpenCRG's (`_z_at`).
     """
     n = x.shape[0]
     zq, normal = np.full(n, np.nan), np.empty((n, 3))
@@ -975,7 +1000,7 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
     return zq, normal, mu, inside
 
 
-@jit.kernel
+@_inlined
 def _full_pass(points, count, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside):
     """`crg_query_kernel`'s answers at the points ``points[:count]`` (indices into ``uu``,
     ``vv``, m), every case: off the road, holes, border modes, the shortcut across cell
@@ -983,7 +1008,7 @@ def _full_pass(points, count, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, 
     # the scalars in locals, read once (not after each store of the loop, which to the
     # compiler might have changed ``par``)
     u0, u1, v0, v1 = par[P_U0], par[P_U1], par[P_ROAD_V0], par[P_ROAD_V1]
-    cv0, cv1, du = par[P_V0], par[P_V1], par[P_DU]
+    cv0, cv1, du, dv = par[P_V0], par[P_V1], par[P_DU], par[P_DV]
     inv_du, inv_dv = 1.0 / du, 1.0 / par[P_DV]
     nu, nv = flags[F_NU], flags[F_NV]
     fast, bank_on, even = flags[F_FAST] != 0, flags[F_HAS_BANK] != 0, flags[F_V_EVEN] != 0
@@ -1029,22 +1054,51 @@ def _full_pass(points, count, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, 
             if not math.isfinite(zc):
                 normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0      # a hole
                 continue
-            if (ua - u0) * inv_du >= iu and (ub - u0) * inv_du <= iu + 1:
+            same_u = (ua - u0) * inv_du >= iu and (ub - u0) * inv_du <= iu + 1
+            if same_u:
                 dzdu = (dzdu_cell + (r1 - r0) + (db * v if bank_on else 0.0)) * inv_du
-            else:
-                dzdu = _slope(_core_z(ua, v, z, vgrid, line, par, vbin, nu, nv, even, bank_on), zc,
-                              _core_z(ub, v, z, vgrid, line, par, vbin, nu, nv, even, bank_on), ua, u, ub)
             if even:
-                same, inv_cell = (va - cv0) * inv_dv >= iv and (vb - cv0) * inv_dv <= iv + 1, inv_dv
+                same_v, inv_cell = (va - cv0) * inv_dv >= iv and (vb - cv0) * inv_dv <= iv + 1, inv_dv
             else:
-                same, inv_cell = va >= vpos[iv] and vb <= vpos[iv + 1], vinv[iv]
-            if same:
+                same_v, inv_cell = va >= vpos[iv] and vb <= vpos[iv + 1], vinv[iv]
+            if same_v:
                 dzdv = (z11 * fu + z01) * inv_cell
                 if bank_on:
                     dzdv += bank_u
-            else:
-                dzdv = _slope(_core_z(u, va, z, vgrid, line, par, vbin, nu, nv, even, bank_on), zc,
-                              _core_z(u, vb, z, vgrid, line, par, vbin, nu, nv, even, bank_on), va, v, vb)
+            for d in range(2):                       # a difference across a cell edge: its two heights,
+                if same_u if d == 0 else same_v:     # each as `_z_at` in the core (written out here: a
+                    continue                         # call that passes the arrays costs more than the sum)
+                ha = hb = 0.0
+                for k in range(2):
+                    pu = (ua if k == 0 else ub) if d == 0 else u
+                    pv = v if d == 0 else (va if k == 0 else vb)
+                    ku, kfu = _cell((pu - u0) / du, nu)
+                    if even:
+                        kv, kfv = _cell((pv - cv0) / dv, nv)
+                    else:
+                        kv = vbin[min(max(int((pv - vpos[0]) * vbin_inv), 0), vbin_last)]
+                        while kv > 0 and pv < vpos[kv]:
+                            kv -= 1
+                        while kv < nv - 2 and pv >= vpos[kv + 1]:
+                            kv += 1
+                        kfv = min(max((pv - vpos[kv]) * vinv[kv], 0.0), 1.0)
+                    h00 = z[ku, kv]
+                    h10 = z[ku + 1, kv] - h00
+                    h01 = z[ku, kv + 1]
+                    h11 = z[ku + 1, kv + 1] - (h10 + h01)
+                    h01 -= h00
+                    h = (h11 * kfv + h10) * kfu + h01 * kfv + h00 + (line[ku, L_REFZ] + kfu * (line[ku + 1, L_REFZ]
+                                                                                          - line[ku, L_REFZ]))
+                    if bank_on:
+                        h += (line[ku, L_BANK] + kfu * (line[ku + 1, L_BANK] - line[ku, L_BANK])) * pv
+                    if k == 0:
+                        ha = h
+                    else:
+                        hb = h
+                if d == 0:
+                    dzdu = _slope(ha, zc, hb, ua, u, ub)
+                else:
+                    dzdv = _slope(ha, zc, hb, va, v, vb)
         else:
             zc = _z_at(u, v, z, vgrid, line, par, flags)
             if not math.isfinite(zc):
