@@ -318,6 +318,37 @@ def test_the_lean_pass_answers_the_full_paths_bits(case, generated):
     assert (lean > 0.2 * total) if t.flags[ck.F_FAST] else lean == 0, (path.name, lean, total)
 
 
+@pytest.mark.parametrize("case", CASES)
+def test_difference_steps_across_cell_edges_match_the_pycrg_evaluator(case, generated):
+    # points less than a difference step from a cross section or a long section: their steps
+    # cross into the next cell, where the query's full path takes two heights (written out
+    # there, as OpenCRG evaluates them) rather than the cell's slope
+    path = crg_path(case, generated)
+    road, ref = CrgRoad(path), CrgRoad(path, evaluator="pycrg")
+    ds, cp = open_pair(path)
+    g = ds.grid()
+    (u0, u1), (v0, v1) = ds.u_range(), ds.v_range()
+    hu, hv = 0.01 * road.increments[0], 0.01 * road.increments[1]
+    rng = np.random.default_rng(700 + len(case))
+    n = 20_000
+    u = np.concatenate([rng.choice(g.u[1:-1], n) + rng.uniform(-0.9, 0.9, n) * hu, rng.uniform(u0, u1, n)])
+    v = np.concatenate([rng.uniform(v0, v1, n), rng.choice(g.v[1:-1], n) + rng.uniform(-0.9, 0.9, n) * hv])
+    x, y = cp.uv_to_xy_many(u, v)
+    a = road.query(x, y)
+    b = ref.query(x, y) if not jit.ENABLED else ref._query_pycrg(x, y)
+    assert np.array_equal(a.inside, b.inside), path.name
+    assert a.inside.mean() > 0.3, path.name
+    assert_close(a.z, b.z, f"{path.name} z, cell edges")
+    assert_close(a.normal, b.normal, f"{path.name} normal, cell edges")
+    t = road.tables
+    if jit.ENABLED and t.flags[ck.F_FAST]:        # the lean pass leaves (nearly) all of them to the full path
+        uu, vv = ck.CrgTables.from_pycrg(ds, ds.create_contact_point()).xy_to_uv(x, y)
+        m = len(uu)
+        _, count = ck._core_pass(uu, vv, hu, hv, t.z, t.v, t.line, t.par, t.flags, t.vbin, np.full(m, np.nan),
+                                 np.empty((m, 3)), np.zeros(m), np.zeros(m, np.bool_))
+        assert count > 0.95 * m, (path.name, count, m)
+
+
 def test_closed_line_past_its_end_is_off_road_in_the_kernel(tmp_path):
     # OpenCRG takes this straight line as closed (END_X = -22): its search wraps round
     # for ever for points past the end; the kernel answers u = v = NaN there, off road

@@ -61,15 +61,17 @@ search (`crg_xy_to_uv`), a lean pass over the points in the core whose differenc
 steps stay in their cell, most of a contact patch (`_core_pass`), and the full path for
 the rest (`_full_pass`: road edges, holes, border modes, cell edges), the same formulas
 in the same order, so the same bits (one loop for all cases, or the search and the lean
-pass in one, spills registers at every point). Where a shortcut replaces one of
+pass in one, spills registers at every point); then a loop scales the normals to
+length 1 (`_unit_normals`: a square root and a division per point, which in the passes
+waited at the end of each point's chain). Where a shortcut replaces one of
 OpenCRG's operations it gives the same double: the search's second interpolation term
 is the negated product its walk took at the answer's index; the lean pass tests a
 difference step against the cell's edges by the fraction where a margin shows that the
 full path's test holds (`_core_margins`), and looks for a point's long-section cell
 (uneven spacing) in the last point's and its neighbours before the bins. A curved query
 costs more than a straight one by the search (three walk steps, the interpolation's
-division, the history) and by the banking and stretch terms (1 / (1 - kappa v): a
-division); the rest is the grid's arithmetic.
+division, the history) and by the banking and stretch terms (1 / (1 - kappa v), a
+division, `_upward`); the rest is the grid's arithmetic.
 """
 
 from __future__ import annotations
@@ -851,22 +853,41 @@ def _core_margins(step, lo, hi, inv):
 
 
 @jit.kernel
-def _stretch(curv, v):
-    """1 / (1 - kappa v): the along-line slope per du of a u step at v (m) on a reference
-    line of curvature ``curv`` (1/m); 1 on a straight one.
+def _upward(dzdu, dzdv, curv, v, c, s):
+    """(-g_x, -g_y, 1): the upward normal, not yet of length 1 (`_unit_normals`), of the
+    surface whose slopes are ``dzdu`` along the reference line (per m of u) and ``dzdv``
+    across it (m/m) at lateral position ``v`` (m), on a reference line of curvature
+    ``curv`` (1/m) and heading cosine ``c``, sine ``s``.
 
-    `crg_query_kernel` takes it per point as soon as the u cell is known and multiplies the
-    slope by it, off the chain of the height's arithmetic (the slope divided by 1 - kappa v
-    would wait for the slope: the division then lengthens each point's critical path;
-    the two differ by an ulp).
+    The x-y gradient g: a u step at v is 1 - kappa v long, so the slope along the line is
+    dzdu times 1 / (1 - kappa v) (1 on a straight line; the reciprocal taken off the
+    slope's chain: it is known as soon as the u cell is), then (along, dzdv) turned by the
+    heading.
     """
-    return 1.0 / (1.0 - curv * v) if curv != 0.0 else 1.0
+    along = dzdu * (1.0 / (1.0 - curv * v) if curv != 0.0 else 1.0)
+    return -(along * c - dzdv * s), -(along * s + dzdv * c), 1.0
+
+
+@jit.kernel
+def _unit_normals(normal):
+    """Each row of ``normal`` (n, 3) divided by its length, in place, as `normals_from_gradient`
+    (1 / sqrt(g_x^2 + g_y^2 + 1), times each component: the same doubles).
+
+    The query's passes leave their normals unscaled and this loop scales them all: a loop
+    of its own, without branches, where the square roots and divisions of successive
+    points overlap (in the passes each waited at the end of its point's chain).
+    """
+    for p in range(normal.shape[0]):
+        a, b, c = normal[p, 0], normal[p, 1], normal[p, 2]
+        inv = 1.0 / math.sqrt(a * a + b * b + c * c)
+        normal[p, 0], normal[p, 1], normal[p, 2] = a * inv, b * inv, c * inv
 
 
 @_inlined
 def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside):
     """The points of `crg_query_kernel` that its shortcut answers from their own cell alone:
-    answered here into ``zq``, ``normal``, ``mu``, ``inside`` (m, -, -, -); the rest listed
+    answered here into ``zq``, ``normal``, ``mu``, ``inside`` (m, -, -, -; the normals
+    unscaled, `_upward`: the query scales them, `_unit_normals`); the rest listed
     (``pending[:npend]``, indices into ``uu``, ``vv``) for the query's full path.
 
     Answered here: ``F_FAST`` tables, (u, v) (m) inside OpenCRG's core and on the road, and
@@ -903,7 +924,6 @@ def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu,
         cell_u, fu = _cell((u - u0) * inv_du, nu)
         iu = np.uint64(cell_u)
         iu1 = iu + one
-        stretch = _stretch(line[iu, L_PK_CURV], v)
         if even:
             cell_v, fv = _cell((v - cv0) * inv_dv, nv)
             iv = np.uint64(cell_v)
@@ -961,12 +981,9 @@ def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu,
         if not math.isfinite(zc):
             normal[p, 0], normal[p, 1], normal[p, 2] = 0.0, 0.0, 1.0      # a hole
             continue
-        along = dzdu * stretch
-        c, s = line[iu, L_PK_COS], line[iu, L_PK_SIN]
-        gx, gy = along * c - dzdv * s, along * s + dzdv * c
-        inv = 1.0 / math.sqrt(gx * gx + gy * gy + 1.0)
+        nx, ny, nz = _upward(dzdu, dzdv, line[iu, L_PK_CURV], v, line[iu, L_PK_COS], line[iu, L_PK_SIN])
         zq[p], mu[p], inside[p] = zc, 1.0, True
-        normal[p, 0], normal[p, 1], normal[p, 2] = -gx * inv, -gy * inv, inv
+        normal[p, 0], normal[p, 1], normal[p, 2] = nx, ny, nz
     return pending, npend
 
 
@@ -997,6 +1014,7 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
     uu, vv = crg_xy_to_uv(x, y, z, vgrid, line, par, flags, hist_x, hist_y, hist_index, hist_state)
     pending, npend = _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside)
     _full_pass(pending, npend, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside)
+    _unit_normals(normal)
     return zq, normal, mu, inside
 
 
@@ -1004,7 +1022,8 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
 def _full_pass(points, count, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside):
     """`crg_query_kernel`'s answers at the points ``points[:count]`` (indices into ``uu``,
     ``vv``, m), every case: off the road, holes, border modes, the shortcut across cell
-    edges; written into ``zq``, ``normal``, ``mu``, ``inside``."""
+    edges; written into ``zq``, ``normal``, ``mu``, ``inside`` (the normals unscaled, as
+    `_core_pass`'s)."""
     # the scalars in locals, read once (not after each store of the loop, which to the
     # compiler might have changed ``par``)
     u0, u1, v0, v1 = par[P_U0], par[P_U1], par[P_ROAD_V0], par[P_ROAD_V1]
@@ -1026,7 +1045,6 @@ def _full_pass(points, count, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, 
         va, vb = max(v - hv, v0), min(v + hv, v1)
         if fast and u >= u0 and u <= u1 and v >= cv0 and v <= cv1:
             iu, fu = _cell((u - u0) * inv_du, nu)   # (times the reciprocal: equal to round-off)
-            stretch = _stretch(line[iu, L_PK_CURV], v)
             if even:
                 iv, fv = _cell((v - cv0) * inv_dv, nv)
             else:                                    # the cell `_index_v`'s bisection finds:
@@ -1111,10 +1129,6 @@ def _full_pass(points, count, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, 
             if closed:
                 u = _valid_u(u, par, flags)
             iu, _ = _cell((u - u0) / du, nu)
-            stretch = _stretch(line[iu, L_PK_CURV], v)
-        along = dzdu * stretch
-        c, s = line[iu, L_PK_COS], line[iu, L_PK_SIN]
-        gx, gy = along * c - dzdv * s, along * s + dzdv * c
-        inv = 1.0 / math.sqrt(gx * gx + gy * gy + 1.0)       # as `normals_from_gradient`
+        nx, ny, nz = _upward(dzdu, dzdv, line[iu, L_PK_CURV], v, line[iu, L_PK_COS], line[iu, L_PK_SIN])
         zq[p], mu[p], inside[p] = zc, 1.0, True
-        normal[p, 0], normal[p, 1], normal[p, 2] = -gx * inv, -gy * inv, inv
+        normal[p, 0], normal[p, 1], normal[p, 2] = nx, ny, nz
