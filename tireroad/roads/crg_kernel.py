@@ -61,17 +61,17 @@ search (`crg_xy_to_uv`), a lean pass over the points in the core whose differenc
 steps stay in their cell, most of a contact patch (`_core_pass`), and the full path for
 the rest (`_full_pass`: road edges, holes, border modes, cell edges), the same formulas
 in the same order, so the same bits (one loop for all cases, or the search and the lean
-pass in one, spills registers at every point); then a loop scales the normals to
-length 1 (`_unit_normals`: a square root and a division per point, which in the passes
-waited at the end of each point's chain). Where a shortcut replaces one of
-OpenCRG's operations it gives the same double: the search's second interpolation term
-is the negated product its walk took at the answer's index; the lean pass tests a
-difference step against the cell's edges by the fraction where a margin shows that the
-full path's test holds (`_core_margins`), and looks for a point's long-section cell
-(uneven spacing) in the last point's and its neighbours before the bins. A curved query
-costs more than a straight one by the search (three walk steps, the interpolation's
-division, the history) and by the banking and stretch terms (1 / (1 - kappa v), a
-division, `_upward`); the rest is the grid's arithmetic.
+pass in one, spills registers at every point); then the normals are scaled to length
+1 apart (`_unit_normals`: the square roots and divisions, which in the passes waited at
+the end of each point's chain, taken several points at a time). Where a shortcut
+replaces one of OpenCRG's operations it gives the same double: the search's second
+interpolation term is the negated product its walk took at the answer's index; the
+lean pass tests a difference step against the cell's edges by the fraction where a
+margin shows that the full path's test holds (`_core_margins`), and looks for a point's
+long-section cell (uneven spacing) in the last point's and its neighbours before the
+bins. A curved query costs more than a straight one by the search (three walk steps,
+the interpolation's division, the history) and by the banking and stretch terms
+(1 / (1 - kappa v), a division, `_upward`); the rest is the grid's arithmetic.
 """
 
 from __future__ import annotations
@@ -870,17 +870,23 @@ def _upward(dzdu, dzdv, curv, v, c, s):
 
 @jit.kernel
 def _unit_normals(normal):
-    """Each row of ``normal`` (n, 3) divided by its length, in place, as `normals_from_gradient`
-    (1 / sqrt(g_x^2 + g_y^2 + 1), times each component: the same doubles).
+    """Each row (-g_x, -g_y, 1) of ``normal`` (n, 3, C order) scaled to length 1, in place, as
+    `normals_from_gradient` (1 / sqrt(g_x^2 + g_y^2 + 1), times each component: the same
+    doubles).
 
-    The query's passes leave their normals unscaled and this loop scales them all: a loop
-    of its own, without branches, where the square roots and divisions of successive
-    points overlap (in the passes each waited at the end of its point's chain).
+    The query's passes leave their normals unscaled (`_upward`; (0, 0, 1) off the road and
+    at holes) and these two loops scale them all: the first, without branches on the rows'
+    flat view, takes the lengths' reciprocals several points at a time (SIMD square roots
+    and divisions, which in the passes each waited at the end of a point's chain).
     """
-    for p in range(normal.shape[0]):
-        a, b, c = normal[p, 0], normal[p, 1], normal[p, 2]
-        inv = 1.0 / math.sqrt(a * a + b * b + c * c)
-        normal[p, 0], normal[p, 1], normal[p, 2] = a * inv, b * inv, c * inv
+    n = normal.shape[0]
+    flat = normal.reshape(3 * n)
+    for p in range(n):
+        a, b = flat[3 * p], flat[3 * p + 1]
+        flat[3 * p + 2] = 1.0 / math.sqrt(a * a + b * b + 1.0)
+    for p in range(n):
+        flat[3 * p] *= flat[3 * p + 2]
+        flat[3 * p + 1] *= flat[3 * p + 2]
 
 
 @_inlined
