@@ -8,6 +8,7 @@ first two must agree exactly (the fused kernels call the same kernels in the sam
 the numpy path to round-off grown over the run.
 """
 
+import dataclasses
 import warnings
 from pathlib import Path
 
@@ -230,3 +231,29 @@ def test_the_pinned_step_call_always_gets_its_first_calls_types(car, maneuver, m
         sim.run(0.1)
         assert sim._step_call.entry is not None
     assert len(seen) == 1
+
+
+def test_a_steps_loads_are_its_own_though_the_loop_refills_one_answer(car):
+    """The loop's compiled step fills the same answer arrays every step (`Simulation._out`):
+    ``sim.loads`` of a step must stay that step's values after later steps, equal the answer
+    it was taken from, and a look at the state (`tire_loads`) must not change it."""
+    make, start = ROADS["cleat"]
+    with Simulation(car, make(), make_maneuver("constant", 36.0), contact="one_point", settle_time=SETTLE,
+                    start=start) as sim:
+        assert sim._out is not None
+        sim.run(0.05)
+        loads = sim.loads
+        held = {f.name: np.array(getattr(loads, f.name), copy=True) for f in dataclasses.fields(loads)}
+        assert loads.force.base is not sim._out[0] and not np.shares_memory(loads.force, sim._out[0])
+        np.testing.assert_array_equal(loads.force, sim._out[0][simulation.VEC_FORCE])
+        np.testing.assert_array_equal(loads.fz, sim._out[2][simulation.SCA_FZ])
+        assert sim.loads is loads                              # made once a step
+        look = sim.tire_loads(sim.wheels)
+        assert not np.shares_memory(look.force, sim._out[0])
+        sim.run(0.05)                                          # the car moves on the cleat's approach
+        assert sim.loads is not loads
+        assert not np.array_equal(sim.loads.point, held["point"])
+        for name, value in held.items():
+            np.testing.assert_array_equal(getattr(loads, name), value, err_msg=name)
+        assert np.all(np.isfinite(sim.suspension_force))
+        assert not np.shares_memory(sim.suspension_force, sim._out[2])

@@ -638,9 +638,16 @@ SCA_DRIVE, SCA_BRAKE = 12, 13
 FLAG_IN_CONTACT, FLAG_ON_ROAD, FLAG_CLAMPED, FLAG_TOUCHING = range(4)
 
 
+def step_answer(n: int):
+    """New arrays for `contact_tire_step`'s packed answer of ``n`` wheels: vec (4, n, 3),
+    basis (n, 3, 3), sca (14, n), flags (4, n) bool, zeros."""
+    return np.zeros((4, n, 3)), np.zeros((n, 3, 3)), np.zeros((14, n)), np.zeros((4, n), np.bool_)
+
+
 def contact_tire_step(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel, travel_rate,
                       susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit, prev, valid, mob,
-                      drive_total, brake_total, shares, limits, steer, record, row, monitor=None, call=None):
+                      drive_total, brake_total, shares, limits, steer, record, row, monitor=None, call=None,
+                      out=None):
     """The powertrain (`powertrain_torques`), the contact patch
     (`tireroad.contact.fused.contact_patch`, the road's query inside) and `tire_step` in one
     compiled call: the step of a vehicle whose wheels share one contact method, from the
@@ -652,9 +659,10 @@ def contact_tire_step(road, method, centers, spin_axes, velocities, carrier_rate
     `tire_step` takes when ``implicit`` (else zeros, as for a look at the state); the rest
     as `tire_step`.
 
-    The answer comes packed in four new arrays (each array a compiled call hands back costs
-    about 0.6 us: seventeen of them were a tenth of a step), their rows named by the ``VEC_``,
-    ``SCA_`` and ``FLAG_`` constants of this module.
+    The answer comes packed in four arrays, their rows named by the ``VEC_``, ``SCA_`` and
+    ``FLAG_`` constants of this module: ``out`` (`step_answer`'s arrays, filled in place), or
+    new ones. Each array a compiled call hands back costs about 0.6 us (the allocation, the
+    boxing): a loop passes the same ``out`` every step and makes its views of the rows once.
 
     Returns
     -------
@@ -681,10 +689,13 @@ def contact_tire_step(road, method, centers, spin_axes, velocities, carrier_rate
     """
     check = monitor is not None
     state = monitor.kernel_state() if check else _NO_MONITOR
-    return (call or _contact_tire_step_kernel)(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel,
-                                     travel_rate, susp, fk, ik, transient, smoothing, starts, u, v, float(t),
-                                     float(dt), implicit, prev, valid, mob, float(drive_total), float(brake_total),
-                                     shares, limits, steer, record, row, check, *state)
+    out = step_answer(omega.shape[0]) if out is None else out
+    answer = (call or _contact_tire_step_kernel)(road, method, centers, spin_axes, velocities, carrier_rates, omega,
+                                                 travel, travel_rate, susp, fk, ik, transient, smoothing, starts, u,
+                                                 v, float(t), float(dt), implicit, prev, valid, mob,
+                                                 float(drive_total), float(brake_total), shares, limits, steer,
+                                                 record, row, check, *state, *out)
+    return (*answer, *out)
 
 
 if jit.ENABLED:
@@ -694,14 +705,18 @@ if jit.ENABLED:
     def _contact_tire_step_kernel(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel,
                                   travel_rate, susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit,
                                   prev, valid, mob, drive_total, brake_total, shares, limits, steer, record, row,
-                                  check, stepped, lim, prev_f, prev_d, runs, active, new, values):
+                                  check, stepped, lim, prev_f, prev_d, runs, active, new, values,
+                                  vec, basis_o, sca, flags):
         n = omega.shape[0]
-        vec, sca, flags = np.zeros((4, n, 3)), np.zeros((14, n)), np.zeros((4, n), np.bool_)
         drive, brake = powertrain_torques(drive_total, brake_total, omega, shares, limits)
         ok, point, normal, pen, in_contact, mu, height, fwd, cam, on_road, clamped, volume = contact_patch(
             road, method, centers, spin_axes)
         if not ok:
-            return False, np.int64(-1), np.int64(-1), np.int64(-1), 0.0, False, vec, np.zeros((n, 3, 3)), sca, flags
+            vec[:] = 0.0
+            basis_o[:] = 0.0
+            sca[:] = 0.0
+            flags[:] = False
+            return False, np.int64(-1), np.int64(-1), np.int64(-1), 0.0, False
         tire_drive, tire_brake = drive, brake
         if not implicit:                 # as `tire_step` is given for a look or transient tires
             tire_drive, tire_brake = np.zeros(n), np.zeros(n)
@@ -718,6 +733,9 @@ if jit.ENABLED:
                 sca[k, i] = step_sca[k, i]
             sca[10, i], sca[11, i], sca[12, i], sca[13, i] = mu[i], -step_sca[4, i], drive[i], brake[i]
             flags[0, i], flags[1, i], flags[2, i], flags[3, i] = in_contact[i], on_road[i], clamped[i], touching[i]
-        return True, which, index, group, value, fresh, vec, basis, sca, flags
+            for j in range(3):
+                for k in range(3):
+                    basis_o[i, j, k] = basis[i, j, k]
+        return True, which, index, group, value, fresh
 
     contact_tire_step.kernel = _contact_tire_step_kernel

@@ -54,9 +54,9 @@ from tireroad.vehicle.monitor import Monitor
 from tireroad.jit import PinnedCall
 from tireroad.vehicle.multibody import ChassisState, MultibodyVehicle
 from tireroad.tire.properties import TirePlausibilityWarning, damping_message
-from tireroad.vehicle.kernels import (FLAG_CLAMPED, FLAG_ON_ROAD, FLAG_TOUCHING, SCA_ALPHA, SCA_DRIVE, SCA_EFFORTS,
+from tireroad.vehicle.kernels import (FLAG_CLAMPED, FLAG_ON_ROAD, FLAG_TOUCHING, SCA_ALPHA, SCA_EFFORTS,
                                       SCA_FZ, SCA_KAPPA, SCA_MEMORY, SCA_MU, SCA_PEN, SCA_SUSPENSION, VEC_FORCE,
-                                      VEC_MOMENT, VEC_NORMAL, VEC_POINT, contact_kinematics, contact_tire_step, cross, dot, spin_torques,  # noqa: F401
+                                      VEC_MOMENT, VEC_NORMAL, VEC_POINT, contact_kinematics, contact_tire_step, cross, step_answer, dot, spin_torques,  # noqa: F401
                                       suspension_forces, tire_loads_to_world, tire_step, unit, wheel_centre_loads,
                                       wheel_channels)
 from tireroad.formats.channels import CORNERS, WHEEL_LOAD_UNITS, WHEEL_LOADS
@@ -598,6 +598,11 @@ class Simulation:
         self._fused = self._fused_setup()
         # the loop's step call: its argument types never change within a simulation
         self._step_call = PinnedCall(contact_tire_step.kernel) if self._one_call() else None
+        self._out = step_answer(len(CORNERS)) if self._one_call() else None    # the loop's step answer
+        if self._out is not None:          # ... and its rows PyBullet and the event log take, as views
+            vec, _, sca, flags = self._out
+            self._rows = (vec[:3], sca[SCA_EFFORTS].ravel(), flags[FLAG_ON_ROAD], flags[FLAG_TOUCHING])
+            assert np.shares_memory(self._rows[1], sca)
         self.driver = Driver(maneuver, vehicle, *self.start, path=path)
         self.warnings: list[str] = self._circle_warnings()
         self.powertrain = Powertrain(vehicle)
@@ -616,7 +621,8 @@ class Simulation:
         self.events: list[dict] = []
         self.monitor = Monitor.for_vehicle(vehicle, strict)
         self.stop_reason = None
-        self.loads: StepLoads | None = None
+        self._loads: StepLoads | None = None
+        self._loads_of = None              # the wheel states of a step whose loads are in `_out`
         self._chassis_raw = None
         self._chassis = None
         self.wheels = None
@@ -731,9 +737,9 @@ class Simulation:
         checks (reported by `_monitor`). Else the separate functions below.
         """
         if drive is None and self._one_call():
-            loads = self._contact_tire_loads(ws, 0.0, 0.0, False, row, check)[0]
-            if loads is not None:
-                return loads
+            out = self._contact_tire_loads(ws, 0.0, 0.0, False, row, check)
+            if out is not None:
+                return self._packed_loads(out, ws)
         point, normal, pen, mu, in_contact, on_road, clamped = self._patches(ws)
         if self._fused is not None:
             return self._fused_loads(ws, point, normal, pen, mu, in_contact, on_road, clamped, drive, brake, row,
@@ -762,42 +768,53 @@ class Simulation:
         contact method for all wheels, and records of the road and the method."""
         return self._fused is not None and len(self.groups) == 1 and self.groups[0].record is not None
 
-    def _contact_tire_loads(self, ws, drive_total, brake_total, implicit, row, check, call=None):
-        """The step's (`StepLoads`, drive torques (4,)) from the driver's total torques in one
-        compiled call (`contact_tire_step`); ``implicit`` (a step, not a look, with
-        steady-state tires): the slip forces implicit in the torques. (None, None) where the
-        contact method refuses the inputs (the caller's path then raises). The loads are views
-        of the call's packed answer, kept as ``self._packed`` (vec, sca) for `_advance`;
-        ``call`` as `contact_tire_step`'s."""
+    def _contact_tire_loads(self, ws, drive_total, brake_total, implicit, row, check, call=None, out=None):
+        """The step's contact, tire and suspension in one compiled call (`contact_tire_step`)
+        from the driver's total torques: its packed answer (vec, basis, sca, flags), in
+        ``out`` or in new arrays, and the step taken (`_take_step`). ``implicit`` (a step, not
+        a look, with steady-state tires): the slip forces implicit in the torques. None where
+        the contact method refuses the inputs (the caller's path then raises); ``call`` as
+        `contact_tire_step`'s."""
         f, h = self._fused, self._implicit
         valid = implicit and h.memory is not None
         record = row is not None
-        ok, which, index, _, value, fresh, vec, basis, sca, flags = contact_tire_step(
+        ok, which, index, _, value, fresh, *out = contact_tire_step(
             self._road_record, self.groups[0].record, ws.centers, ws.spin_axes, ws.velocities, ws.carrier_rates,
             ws.omega, ws.travel, ws.travel_rate, f.suspension, f.fk, f.ik, f.transient, f.smoothing, f.starts,
             f.u, f.v, self.tire_time, self.dt, implicit, h.memory if valid else f.prev, valid, f.mobility,
             drive_total, brake_total, *self._power, ws.steer, record, row if record else f.row,
-            self.monitor if check else None, call)
+            self.monitor if check else None, call, out)
         if not ok:
-            return None, None
-        self._packed = vec, sca
-        return self._step_loads(which, index, value, basis, (vec[VEC_FORCE], vec[VEC_MOMENT]), sca,
-                                flags[FLAG_TOUCHING], fresh, vec[VEC_POINT], vec[VEC_NORMAL], sca[SCA_MU],
-                                flags[FLAG_ON_ROAD], flags[FLAG_CLAMPED], ws, implicit, check), sca[SCA_DRIVE]
+            return None
+        self._take_step(which, index, value, fresh, out[2], implicit, check)
+        return out
 
-    def _step_loads(self, which, index, value, basis, world, sca, touching, fresh, point, normal, mu, on_road,
-                    clamped, ws, implicit, check) -> StepLoads:
-        """`StepLoads` of a compiled step's answer (its non-finite Fiala input raised): ``world``
-        the force and moment (N, N m, world), ``sca`` `tire_step`'s rows (the packed answer of
-        `contact_tire_step` begins with the same rows)."""
+    @staticmethod
+    def _packed_loads(out, ws) -> StepLoads:
+        """`StepLoads` of `contact_tire_step`'s packed answer ``out`` (views of its arrays)."""
+        vec, basis, sca, flags = out
+        return StepLoads(vec[VEC_FORCE], vec[VEC_MOMENT], vec[VEC_POINT], vec[VEC_NORMAL], sca[SCA_PEN], sca[SCA_FZ],
+                         sca[SCA_KAPPA], sca[SCA_ALPHA], sca[SCA_MU], flags[FLAG_TOUCHING], flags[FLAG_ON_ROAD],
+                         ws.centers, ws.spin_axes, basis, flags[FLAG_CLAMPED])
+
+    def _take_step(self, which, index, value, fresh, sca, implicit, check) -> None:
+        """A compiled step's answer taken: its non-finite Fiala input raised, the monitor's
+        news kept for `_monitor`, the implicit memory and the suspension forces kept (copies:
+        the loop's next step refills ``sca``, `tire_step`'s rows)."""
         h = self._implicit
         self._fresh = fresh if check else None
         if which >= 0:
             raise non_finite_input_error(which, index, value)
         if implicit:
-            h.memory = sca[SCA_MEMORY]
+            h.memory = sca[SCA_MEMORY].copy()
             h.vx, h.vy, h.fx, h.fy = h.memory
-        self.suspension_force = sca[SCA_SUSPENSION]
+        self.suspension_force = sca[SCA_SUSPENSION].copy()
+
+    def _step_loads(self, which, index, value, basis, world, sca, touching, fresh, point, normal, mu, on_road,
+                    clamped, ws, implicit, check) -> StepLoads:
+        """`StepLoads` of a compiled step's answer (`tire_step`'s: ``world`` the force and
+        moment (N, N m, world), ``sca`` its rows), the step taken (`_take_step`)."""
+        self._take_step(which, index, value, fresh, sca, implicit, check)
         return StepLoads(world[0], world[1], point, normal, sca[SCA_PEN], sca[SCA_FZ], sca[SCA_KAPPA],
                          sca[SCA_ALPHA], mu, touching, on_road, ws.centers, ws.spin_axes, basis, clamped)
 
@@ -912,14 +929,16 @@ class Simulation:
         fx, fy = forces(free_mx, dvx - re * dt * (known + brake_torque + lever * fx_prev) / inertia)
         return np.where(held, fx_held, fx), np.where(held, fy_held, fy)
 
-    def _log_wheel_events(self, loads: StepLoads) -> None:
-        flags = loads.on_road.tobytes() + loads.in_contact.tobytes()
+    def _log_wheel_events(self, on_road, in_contact) -> None:
+        """Events of wheels that left or came back on the road, lost or found contact this
+        step (``in_contact``: touching, in contact and on the road, (4,) bool each)."""
+        flags = on_road.tobytes() + in_contact.tobytes()
         if flags == self._flags:            # the usual step: nothing changed, one bytes compare
             return
         self._flags = flags
-        for flag, prev, off_text, on_text in ((loads.on_road, self._prev_on_road, "left the road",
+        for flag, prev, off_text, on_text in ((on_road, self._prev_on_road, "left the road",
                                                "back on the road"),
-                                              (loads.in_contact | ~loads.on_road, self._prev_contact,
+                                              (in_contact | ~on_road, self._prev_contact,
                                                "lost contact", "back in contact")):
             changed = flag != prev
             if changed.any():
@@ -931,7 +950,7 @@ class Simulation:
     def _monitor(self, loads: StepLoads, ws, drive, brake) -> None:
         """The plausibility checks of this step (`tireroad.vehicle.monitor`); tire Fx, Fz in the
         contact frame (basis row 0 is its x axis). The compiled step ran them already
-        (`tire_step`): then only its answer is reported."""
+        (`tire_step`): then only its answer is reported (and ``loads`` may be None)."""
         if self._fresh is not None:
             fresh, self._fresh = self._fresh, None
             self.monitor.checked(self.t, fresh)
@@ -941,6 +960,18 @@ class Simulation:
         self.monitor.check(self.t, loads.penetration, loads.point, loads.centers, loads.spin_axes,
                            loads.in_contact, fx, loads.fz, ws.omega, ws.velocities,
                            drive + brake, loads.clamped)
+
+    @property
+    def loads(self) -> StepLoads | None:
+        """The last step's tire loads (for the loop's one compiled call: copies of its answer,
+        made on first access)."""
+        if self._loads is None and self._loads_of is not None:
+            self._loads = self._packed_loads([a.copy() for a in self._out], self._loads_of)
+        return self._loads
+
+    @loads.setter
+    def loads(self, value: StepLoads | None) -> None:
+        self._loads, self._loads_of = value, None
 
     @property
     def chassis(self) -> ChassisState | None:
@@ -977,16 +1008,17 @@ class Simulation:
         recording = record and self.writer is not None and self.steps % self.record_every == 0
         row = (self.writer.next_row()[CHASSIS_COLUMNS:].reshape(17, 4)
                if recording and self._fused is not None else None)
-        loads = None
+        loads = out = None
         if self._one_call():
-            loads, drive = self._contact_tire_loads(ws, controls.drive_torque, controls.brake_torque,
-                                                    self._implicit is not None, row, record, self._step_call)
-            brake = None                  # the compiled step ran the monitor: `_monitor` reports only
-        if loads is not None:             # the packed answer's rows, one list each for PyBullet
-            vec, sca = self._packed
-            mb.apply_wheel_load_rows(*vec[:3].tolist())
+            out = self._contact_tire_loads(ws, controls.drive_torque, controls.brake_torque,
+                                           self._implicit is not None, row, record, self._step_call, self._out)
+        if out is not None:               # the answer's rows (views made once), one list each for PyBullet
+            wheel_rows, efforts, on_road, touching = self._rows
+            mb.apply_wheel_load_rows(*wheel_rows.tolist())
             self._command(controls)
-            mb.apply_joint_effort_list(sca[SCA_EFFORTS].ravel().tolist())
+            mb.apply_joint_effort_list(efforts.tolist())
+            self._loads, self._loads_of = None, ws      # `loads` made from the answer when asked for
+            drive = brake = None          # the compiled step ran the monitor: `_monitor` reports only
         else:
             drive = self.powertrain.drive(controls.drive_torque, ws.omega)
             brake = self.powertrain.brake(controls.brake_torque)
@@ -999,11 +1031,12 @@ class Simulation:
                 self.suspension_force = suspension_forces(ws.travel, ws.travel_rate, *self._suspension)
             self._command(controls)
             mb.apply_joint_efforts(-self.suspension_force, drive)
+            self.loads, on_road, touching = loads, loads.on_road, loads.in_contact
         susp = self.suspension_force
         self._chassis_raw, self._chassis = raw, None
-        self.wheels, self.loads, self.controls = ws, loads, controls
+        self.wheels, self.controls = ws, controls
         if record:
-            self._log_wheel_events(loads)
+            self._log_wheel_events(on_road, touching)
             self._monitor(loads, ws, drive, brake)
             if recording:
                 self._record(raw, ws, loads, susp, controls, wheels_done=row is not None)
