@@ -3,8 +3,8 @@ inside, `tireroad.roads.compiled`) against each method's own compiled path.
 
 Both run the same kernels on the same arrays, so the patches must be equal to the bit, on
 every road type that has a record: rough 1 cm grids with NaN holes and ragged NaN edges,
-an OpenCRG road on a curved reference line, meshes, 2D roads (rotated and offset), with
-random poses (yaw, camber, overlap 0..60 mm, wheels half off the road).
+an OpenCRG road on a curved reference line, meshes, 2D roads (rotated and offset), 3D
+spline roads (open, closed, a hairpin whose branches share a search reach), with random poses (yaw, camber, overlap 0..60 mm, wheels half off the road).
 """
 
 from pathlib import Path
@@ -14,12 +14,14 @@ import pytest
 
 import tireroad as tr
 from tireroad import jit
-from tireroad.errors import ContactError
+from tireroad.errors import ContactError, RoadError
 from tireroad.contact.fused import fused_patch, method_record
 from tireroad.roads import load_road, rough
 from tireroad.roads.compiled import kernel_road
+from tireroad.roads.grid import GridRoad
 from tireroad.roads.mesh import MeshRoad
 from tireroad.roads.rdf2d import Flat, Road2D
+from tireroad.roads.spline import SplineRoad
 
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("one_point", "equivalent_volume", "enveloping")
@@ -41,7 +43,22 @@ def roads(tmp_path_factory):
             "flat 2D road, turned and lifted": Road2D(Flat(), offset=0.05, rotation=0.3, mu_road=0.9),
             "2D plank (cleat)": load_road(ROOT / "roads/plank_cleat_10x50.rdf"),
             "2D pothole": load_road(ROOT / "roads/pothole_2d.rdf"),
-            "2D stochastic uneven": load_road(ROOT / "roads/stochastic_uneven_class_d.rdf")}
+            "2D stochastic uneven": load_road(ROOT / "roads/stochastic_uneven_class_d.rdf"),
+            "3D spline S curve": load_road(ROOT / "roads/spline_s_curve.rdf"),
+            "3D spline banked circle (closed)": load_road(ROOT / "roads/spline_circle_banked.rdf"),
+            "3D spline hairpin": hairpin()}
+
+
+def hairpin():
+    """An open 3D spline road: straight, a 180-degree bend of radius 4 m, straight back 8 m
+    apart (two branches within one search reach), climbing 1 m, banked."""
+    a = np.linspace(-np.pi / 2, np.pi / 2, 9)
+    xy = np.vstack([np.column_stack([np.linspace(-20, -2, 10), np.full(10, -4.0)]),
+                    np.column_stack([4 * np.cos(a), 4 * np.sin(a)]),
+                    np.column_stack([np.linspace(-2, -20, 10), np.full(10, 4.0)])])
+    n = len(xy)
+    pts = np.column_stack([xy, np.linspace(0.0, 1.0, n)])
+    return SplineRoad(pts, np.full(n, 6.0), np.radians(np.linspace(-4, 4, n)), np.full(n, 0.9), np.ones(n))
 
 
 def poses(road, n, seed):
@@ -111,7 +128,10 @@ def test_inputs_the_method_refuses_fall_back_to_its_error(roads, tire):
 
 
 def test_roads_and_methods_without_a_record_say_so(tmp_path, tire):
-    """A spline road, a one-point follower with more than one plane iteration: None (the
-    Python path runs)."""
-    assert kernel_road(load_road(ROOT / "roads/spline_s_curve.rdf")) is None
+    """A grid with spline interpolation, a one-point follower with more than one plane
+    iteration: None (the Python path runs)."""
+    bicubic = GridRoad(np.random.default_rng(1).normal(0.0, 0.01, (20, 10)), (0.1, 0.1), interpolation="bicubic")
+    assert kernel_road(bicubic) is None
+    with pytest.raises(RoadError, match="interpolation 'spline'; expected 'bilinear' or 'bicubic'"):
+        GridRoad(np.zeros((20, 10)), (0.1, 0.1), interpolation="spline")
     assert method_record(tr.make_contact("one_point", tire, iterations=2)) is None

@@ -216,6 +216,71 @@ def test_hairpin_open_road_projection_is_robust():
     assert not beyond.any()
 
 
+# ---------------------------------------------------------------- compiled nearest sample
+def tight_roads():
+    """A closed 3 m circle 5.9 m wide (its far side within one reach) and an open hairpin
+    whose branches run 8 m apart: where a search could stop at the wrong branch."""
+    th = np.arange(12) * 2 * math.pi / 12
+    ring = SplineRoad(np.column_stack([3 * np.cos(th), 3 * np.sin(th), np.zeros(12)]), np.full(12, 5.9),
+                      np.zeros(12), np.ones(12), np.ones(12), closed=True)
+    a = np.linspace(-math.pi / 2, math.pi / 2, 9)
+    xy = np.vstack([np.column_stack([np.linspace(-20, -2, 10), np.full(10, -4.0)]),
+                    np.column_stack([4 * np.cos(a), 4 * np.sin(a)]),
+                    np.column_stack([np.linspace(-2, -20, 10), np.full(10, 4.0)])])
+    n = len(xy)
+    hairpin = SplineRoad(np.column_stack([xy, np.zeros(n)]), np.full(n, 6.0), np.zeros(n), np.ones(n), np.ones(n))
+    return {"tight circle": ring, "hairpin": hairpin}
+
+
+@pytest.mark.parametrize("name", ["circle", "s curve", "tight circle", "hairpin"])
+def test_the_compiled_nearest_sample_is_the_kd_trees(circle, s_curve, name):
+    """`nearest_sample_kernel` (buckets searched in rings, candidates reused for a patch's
+    points) must find the KD-tree's sample wherever one is within reach, and say near
+    exactly where the KD-tree's distance is within reach: at scattered points in and far
+    beyond the road, at contact-patch clusters (the reuse) and at non-finite points."""
+    from tireroad import jit
+    from tireroad.roads.spline import nearest_sample_kernel
+
+    if not jit.ENABLED:
+        pytest.skip("numba is off (TIREROAD_JIT=0): the KD-tree is the only search")
+    road = {"circle": circle, "s curve": s_curve, **tight_roads()}[name]
+    rng = np.random.default_rng(5)
+    x0, x1, y0, y1 = road.bounds
+    span = max(x1 - x0, y1 - y0)
+    x = rng.uniform(x0 - 0.3 * span, x1 + 0.3 * span, 40_000)
+    y = rng.uniform(y0 - 0.3 * span, y1 + 0.3 * span, 40_000)
+    path = road.reference_path()
+    s = rng.uniform(0.0, path.s[-1], 400)               # 400 patches of 112 points, 0..5 m aside
+    cx = np.interp(s, path.s, path.x) + rng.uniform(-5.0, 5.0, 400)
+    cy = np.interp(s, path.s, path.y) + rng.uniform(-5.0, 5.0, 400)
+    px = (cx[:, None] + rng.uniform(-0.2, 0.2, (400, 112))).ravel()
+    py = (cy[:, None] + rng.uniform(-0.2, 0.2, (400, 112))).ravel()
+    x, y = np.concatenate([x, px, road.tree.data[:, 0], [np.nan, np.inf, 0.0, 1e300]]), \
+        np.concatenate([y, py, road.tree.data[:, 1], [0.0, 0.0, -np.inf, 1e300]])
+    xs, ys, k, near = nearest_sample_kernel(x, y, *road._buckets, road._reach)
+    finite = np.isfinite(x) & np.isfinite(y)
+    dist, kt = road.tree.query(np.column_stack([np.where(finite, x, 0.0), np.where(finite, y, 0.0)]))
+    np.testing.assert_array_equal(near, finite & (dist <= road._reach))
+    np.testing.assert_array_equal(k[near], kt[near])
+    np.testing.assert_array_equal(xs, np.where(finite, x, 0.0))
+    assert 0.1 < near.mean() < 0.9                      # both kinds are there
+
+
+def test_the_compiled_interpolation_is_numpys_to_the_bit():
+    """`_interp_at` (the spline query's width and mu between rows) against np.interp at
+    random points, at the nodes, outside both ends, at inf and NaN, on uneven nodes."""
+    from tireroad.roads.spline import _interp_at
+
+    rng = np.random.default_rng(9)
+    xp = np.cumsum(rng.uniform(0.01, 3.0, 40))
+    fp = rng.normal(0.0, 2.0, 40)
+    x = np.concatenate([rng.uniform(xp[0] - 1, xp[-1] + 1, 20_000), xp, np.nextafter(xp, np.inf),
+                        np.nextafter(xp, -np.inf), [np.inf, -np.inf, np.nan]])
+    for hint in (-1, 0, 17, 38, 39):
+        got = np.array([_interp_at(v, xp, fp, hint) for v in x])
+        np.testing.assert_array_equal(got, np.interp(x, xp, fp))
+
+
 # ------------------------------------------------------------------------------ bad input
 def test_too_few_points_open():
     path = BAD / "spline_too_few_points.rdf"

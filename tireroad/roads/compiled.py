@@ -5,16 +5,16 @@ A contact evaluation queries the road twice per step (`tireroad.contact.geometry
 about 10-15 µs on 4 wheels. Compiled callers (`tireroad.contact.fused`) instead take the
 road as a record (`kernel_road`) and call `road_query` inside their own loop: the same
 kernel as the road's ``query`` (`grid.bilinear_query_kernel`, `mesh.grid_query_kernel`,
-`crg_kernel.crg_query_kernel`, `rdf2d.road_query_kernel`), with the same arguments, so the
-answers are the same bits.
+`crg_kernel.crg_query_kernel`, `rdf2d.road_query_kernel`, `spline.nearest_sample_kernel` with
+`spline.spline_query_kernel`), with the same arguments, so the answers are the same bits.
 
 Each record is a namedtuple whose class names the road type: numba types a namedtuple by
 its class and fields, `road_query` picks the kernel from the class at compile time, and
 every compiled caller has one specialization per road type, cached on disk like the
 other kernels (`tireroad.jit`).
 
-Roads without a record (`kernel_road` returns None) keep the Python path: spline roads,
-grids with spline interpolation, meshes on the embree backend, OpenCRG roads evaluated
+Roads without a record (`kernel_road` returns None) keep the Python path: grids with
+spline interpolation, meshes on the embree backend, OpenCRG roads evaluated
 by pycrg, 2D profiles without a compiled form, any road type of a user's own. The records
 hold the road's arrays, not copies: the OpenCRG search history they carry is the road's
 own (a record made for a run follows the road's state through it). `record_of` keeps a
@@ -35,6 +35,7 @@ GridRecord = namedtuple("GridRecord", "x0 y0 dx dy nx ny zflat muflat mu_value")
 MeshRecord = namedtuple("MeshRecord", "origin h shape cell_start cell_faces coef face_normal walk_mu")
 CrgRecord = namedtuple("CrgRecord", "hu hv z vgrid line par flags hist_x hist_y hist_index hist_state vbin")
 Road2DRecord = namedtuple("Road2DRecord", "c s offset mu_road kind params")
+SplineRecord = namedtuple("SplineRecord", "buckets reach query")     # `SplineRoad`'s tuples, as it passes them
 
 
 def kernel_road(road):
@@ -46,6 +47,7 @@ def kernel_road(road):
     from tireroad.roads.grid import GridRoad
     from tireroad.roads.mesh import GridBackend, MeshRoad
     from tireroad.roads.rdf2d import Road2D
+    from tireroad.roads.spline import SplineRoad
 
     if isinstance(road, GridRoad) and road._spline is None:
         mu_grid = road._muflat if road._muflat is not None else road._zflat[:0]
@@ -68,6 +70,8 @@ def kernel_road(road):
         c, s = math.cos(road.rotation), math.sin(road.rotation)     # as Road2D.query
         return Road2DRecord(float(c), float(s), float(road.offset), float(road.mu_road), int(kind),
                             np.ascontiguousarray(params, dtype=float))
+    if isinstance(road, SplineRoad):
+        return SplineRecord(road._buckets, float(road._reach), road._kernel_data())
     return None
 
 
@@ -102,6 +106,7 @@ if jit.ENABLED:
         from tireroad.roads.grid import bilinear_query_kernel
         from tireroad.roads.mesh import grid_query_kernel
         from tireroad.roads.rdf2d import road_query_kernel
+        from tireroad.roads.spline import nearest_sample_kernel, spline_query_kernel
 
         kind = getattr(road, "instance_class", None)
         if kind is GridRecord:
@@ -124,4 +129,9 @@ if jit.ENABLED:
             def road2d(road, x, y):
                 return road_query_kernel(road.kind, road.params, x, y, road.c, road.s, road.offset, road.mu_road)
             return road2d
+        if kind is SplineRecord:
+            def spline(road, x, y):
+                xs, ys, nearest, near = nearest_sample_kernel(x, y, *road.buckets, road.reach)
+                return spline_query_kernel(xs, ys, nearest, near, *road.query)
+            return spline
         return None

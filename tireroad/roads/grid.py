@@ -71,6 +71,9 @@ class GridRoad(Road):
         self.x0, self.y0 = (float(origin[0]), float(origin[1]))
         self.nx, self.ny = self.z.shape
         self.mu_grid = np.asarray(mu, dtype=float)
+        if interpolation not in ("bilinear", "bicubic"):
+            raise RoadError(f"unknown interpolation {interpolation!r}; expected 'bilinear' or 'bicubic'", path,
+                            key="interpolation")
         self.interpolation = interpolation
         self._zflat = self.z.ravel()
         self._muflat = self.mu_grid.ravel() if self.mu_grid.ndim == 2 else None

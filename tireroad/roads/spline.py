@@ -38,9 +38,14 @@ Geometry (our definitions where the Adams text gives none):
   ``mu`` is MU_LEFT for d >= 0 and MU_RIGHT for d < 0.
 
 Projection (x, y) -> (u, d): nearest of a dense sampling of the centre line
-(a KD-tree, spacing at most a tenth of the tightest radius and 0.5 m), then a
-few vectorized safeguarded Newton steps on ``f(u) = (C(u) - P) . C'(u) = 0``
-inside the bracket of the neighbouring samples.
+(spacing at most a tenth of the tightest radius and 0.5 m), then a few vectorized
+safeguarded Newton steps on ``f(u) = (C(u) - P) . C'(u) = 0`` inside the bracket of
+the neighbouring samples.
+
+The nearest sample comes from a KD-tree (numpy path) or, compiled, from square
+buckets of the samples searched ring by ring (`nearest_sample_kernel`): the same
+sample (the nearest; equal distances aside), so the same answers. Compiled callers
+(`tireroad.roads.compiled`) query a spline road from its record in the same kernels.
 """
 
 from __future__ import annotations
@@ -59,6 +64,10 @@ from tireroad.roads.load import register
 MIN_POINTS_OPEN = 2
 MIN_POINTS_CLOSED = 3
 NEWTON_STEPS = 8
+BUCKET_SAMPLES = 2.0   # bucket side in sample spacings (at least a quarter of the reach)
+MAX_BUCKETS = 4_000_000
+CLUSTER = 0.3          # m: points this close to where candidates were gathered reuse them
+CANDIDATES = 4096      # gathered at most (more: the next point searches anew)
 NEWTON_TOL = 1e-10     # m of centre-line parameter: converged
 MAX_SAMPLES = 400_000
 COLUMNS = ("X", "Y", "Z", "WIDTH", "BANK", "MU_LEFT", "MU_RIGHT", "OBSTACLES")
@@ -132,6 +141,7 @@ class SplineRoad(Road):
         self.tree = cKDTree(xyz[:, :2])
         self.min_radius = radius
         self._reach = 0.5 * float(np.max(self.width_nodes)) + 2.0 * self.h
+        self._buckets = sample_buckets(xyz[:, 0], xyz[:, 1], max(BUCKET_SAMPLES * self.h, 0.25 * self._reach))
         half = 0.5 * float(np.max(self.width_nodes))
         self._bounds = (float(xyz[:, 0].min() - half), float(xyz[:, 0].max() + half),
                         float(xyz[:, 1].min() - half), float(xyz[:, 1].max() + half))
@@ -241,10 +251,11 @@ class SplineRoad(Road):
         y = np.asarray(y, dtype=float)
         n_pts = len(x)
         finite = np.isfinite(x) & np.isfinite(y)
+        if jit.ENABLED:
+            xs, ys, k, near = nearest_sample_kernel(x, y, *self._buckets, self._reach)
+            return RoadQuery(*spline_query_kernel(xs, ys, k, near, *self._kernel_data()))
         xs, ys = np.where(finite, x, 0.0), np.where(finite, y, 0.0)
         dist, k = self.tree.query(np.column_stack([xs, ys]))
-        if jit.ENABLED:
-            return RoadQuery(*spline_query_kernel(xs, ys, k, finite & (dist <= self._reach), *self._kernel_data()))
         # a point farther than the widest half-width (+ sampling slack) from every sample is off road
         near = np.nonzero(finite & (dist <= self._reach))[0]
         out = RoadQuery(np.full(n_pts, np.nan), np.tile([0.0, 0.0, 1.0], (n_pts, 1)),
@@ -355,6 +366,132 @@ class SplineRoad(Road):
 # Reading the file
 # --------------------------------------------------------------------------------------
 # ---------------------------------------------------------------------------- compiled path
+def sample_buckets(sx: np.ndarray, sy: np.ndarray, side: float) -> tuple:
+    """Square buckets of the centre-line samples for `nearest_sample_kernel`.
+
+    Parameters
+    ----------
+    sx, sy : ndarray (m,), m
+        The samples' positions.
+    side : float, m
+        A bucket's side (grown where the road's extent would need more than `MAX_BUCKETS`).
+
+    Returns
+    -------
+    tuple
+        sx, sy (contiguous copies), x0, y0 (m, the buckets' corner), side (m), nx, ny, start
+        (nx ny + 1,) and items (m,): the samples of bucket ``i + nx j`` are
+        ``items[start[b]:start[b + 1]]``, in ascending order.
+    """
+    sx, sy = np.ascontiguousarray(sx, dtype=float), np.ascontiguousarray(sy, dtype=float)
+    x0, y0 = float(sx.min()), float(sy.min())
+    span = max(float(sx.max()) - x0, float(sy.max()) - y0, 1e-9)
+    side = max(float(side), span / math.sqrt(MAX_BUCKETS))
+    nx = int((float(sx.max()) - x0) // side) + 1
+    ny = int((float(sy.max()) - y0) // side) + 1
+    i = np.minimum(((sx - x0) // side).astype(np.int64), nx - 1)
+    j = np.minimum(((sy - y0) // side).astype(np.int64), ny - 1)
+    bucket = i + nx * j
+    items = np.argsort(bucket, kind="stable").astype(np.int64)
+    start = np.concatenate([[0], np.cumsum(np.bincount(bucket, minlength=nx * ny))]).astype(np.int64)
+    return sx, sy, x0, y0, side, nx, ny, start, items
+
+
+@jit.kernel
+def _ring_search(px, py, radius, nearest_only, sx, sy, x0, y0, side, nx, ny, start, items, found):
+    """The samples within ``radius`` of (px, py) (and a hair more) into ``found``, searched
+    in rings about the point's bucket (`sample_buckets`), and
+    the nearest: (count, nearest index or -1, its squared distance). After ring r every
+    unsearched sample is at least r ``side`` away: ``nearest_only`` ends the search there
+    once that reaches the nearest found. A count over ``found``'s size stops filling it
+    (the nearest is still right)."""
+    ci, cj = int(math.floor((px - x0) / side)), int(math.floor((py - y0) / side))
+    best, best_k, count = math.inf, -1, 0
+    keep = radius * radius * (1.0 + 1e-9)
+    r = 0
+    while True:
+        for j in range(max(cj - r, 0), min(cj + r, ny - 1) + 1):
+            edge_row = j == cj - r or j == cj + r
+            i = max(ci - r, 0)
+            while i <= min(ci + r, nx - 1):
+                if edge_row or i == ci - r or i == ci + r:        # inside the ring: only its sides are new
+                    b = i + nx * j
+                    for q in range(start[b], start[b + 1]):
+                        k = items[q]
+                        dx, dy = px - sx[k], py - sy[k]
+                        d2 = dx * dx + dy * dy
+                        if d2 < best or (d2 == best and k < best_k):
+                            best, best_k = d2, k
+                        if d2 <= keep:
+                            if count < found.shape[0]:
+                                found[count] = k
+                            count += 1
+                i = i + 1 if edge_row or i >= ci + r else ci + r
+        reached = (r - 1e-6) * side               # (less a hair: a bucket's edge rounded either way)
+        if reached > radius or (nearest_only and reached * reached >= best):
+            break
+        r += 1
+    return count, best_k, best
+
+
+@jit.kernel
+def nearest_sample_kernel(x, y, sx, sy, x0, y0, side, nx, ny, start, items, reach):
+    """Each point's nearest centre-line sample, as the KD-tree's query finds it.
+
+    A point's nearest sample comes from a ring search of the buckets (`_ring_search`),
+    which also gathers the candidates within ``rho`` = its distance + 2 `CLUSTER` of it.
+    The next points within `CLUSTER` of that one (a contact patch's) take the nearest of
+    those candidates when it is provably the nearest of all (its distance plus the point's
+    offset from the gathering point within ``rho``: every other sample is farther), else
+    search anew; the same answer either way, for a fraction of the cost.
+
+    Returns
+    -------
+    xs, ys : ndarray (N,)
+        The points, 0 where not finite (as `SplineRoad.query` hands them on).
+    nearest : ndarray (N,) int
+        The nearest sample (the lowest index among equal distances); 0 where none is near.
+    near : ndarray (N,) bool
+        A finite point with a sample within ``reach`` (the distance as scipy's: the square
+        root of dx^2 + dy^2).
+    """
+    n = x.shape[0]
+    xs, ys = np.zeros(n), np.zeros(n)
+    nearest, near = np.zeros(n, np.int64), np.zeros(n, np.bool_)
+    rings = int(reach / side) + 2                   # past these every sample is beyond reach
+    cand = np.empty(CANDIDATES, np.int64)
+    count, ax, ay, rho = -1, 0.0, 0.0, 0.0          # no candidates gathered yet
+    for p in range(n):
+        px, py = x[p], y[p]
+        if not (math.isfinite(px) and math.isfinite(py)):
+            continue
+        xs[p], ys[p] = px, py
+        fx, fy = (px - x0) / side, (py - y0) / side
+        if fx < -rings or fy < -rings or fx > nx + rings or fy > ny + rings:
+            continue                                # farther than reach from every sample
+        best_k, best, done = -1, math.inf, False
+        if 0 <= count <= CANDIDATES:
+            ex, ey = px - ax, py - ay
+            e = math.sqrt(ex * ex + ey * ey)
+            if e <= CLUSTER:
+                for q in range(count):
+                    k = cand[q]
+                    dx, dy = px - sx[k], py - sy[k]
+                    d2 = dx * dx + dy * dy
+                    if d2 < best or (d2 == best and k < best_k):
+                        best, best_k = d2, k
+                # every sample not gathered is farther than rho - e from this point
+                done = math.sqrt(best) + e <= rho or rho - e > reach
+        if not done:
+            _, best_k, best = _ring_search(px, py, reach, True, sx, sy, x0, y0, side, nx, ny, start, items, cand)
+            rho = (math.sqrt(best) if best_k >= 0 else reach) + 2.0 * CLUSTER
+            count, _, _ = _ring_search(px, py, rho, False, sx, sy, x0, y0, side, nx, ny, start, items, cand)
+            ax, ay = px, py
+        if best_k >= 0 and math.sqrt(best) <= reach:
+            nearest[p], near[p] = best_k, True
+    return xs, ys, nearest, near
+
+
 @jit.kernel
 def _piece(knots, u):
     """Index of the spline piece holding u (as `SplineRoad._centre_derivatives`: side='right')."""
@@ -369,12 +506,40 @@ def _piece(knots, u):
 
 
 @jit.kernel
-def _local_piece(knots, u, u_total, closed):
+def _local_piece(knots, u, u_total, closed, hint=-1):
     """u wrapped into one lap on a closed road, the index of its spline piece and
-    the parameter within that piece (u - its first knot), in m."""
+    the parameter within that piece (u - its first knot), in m. ``hint``: a piece to try
+    first (the same answer as `_piece`'s when it holds u; a Newton step mostly stays)."""
     uw = u % u_total if closed else u
-    j = _piece(knots, uw)
+    last = knots.shape[0] - 2
+    j = hint
+    if not (0 <= j <= last and knots[j] <= uw and (uw < knots[j + 1] or j == last)):
+        j = _piece(knots, uw)
     return uw, j, uw - knots[j]
+
+
+@jit.kernel
+def _interp_at(x, xp, fp, hint):
+    """``np.interp(x, xp, fp)`` at one x (xp increasing, at least 2 nodes): numba's
+    np.interp, which follows numpy's C code, to the bit, without its arrays (about 0.1 us a
+    call). ``hint``: the piece of xp to try first (`_local_piece`)."""
+    n = xp.shape[0]
+    if math.isnan(x):
+        return x
+    if x < xp[0]:
+        return fp[0]
+    if x >= xp[n - 1]:
+        return fp[n - 1]
+    j = hint if 0 <= hint <= n - 2 and xp[hint] <= x < xp[hint + 1] else _piece(xp, x)
+    if xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    value = slope * (x - xp[j]) + fp[j]
+    if math.isnan(value):                       # numpy tries the other end
+        value = slope * (x - xp[j + 1]) + fp[j + 1]
+        if math.isnan(value) and fp[j] == fp[j + 1]:
+            value = fp[j]
+    return value
 
 
 @jit.kernel
@@ -390,6 +555,7 @@ def spline_query_kernel(x, y, nearest, near, knots, coef, bank_coef, u_samples, 
     z, normal = np.full(n, np.nan), np.empty((n, 3))
     mu, inside = np.zeros(n), np.zeros(n, np.bool_)
     u, lo, hi = np.empty(n), np.empty(n), np.empty(n)
+    piece = np.full(n, -1, np.int64)             # each point's last spline piece
     for i in range(n):
         normal[i, 0], normal[i, 1], normal[i, 2] = 0.0, 0.0, 1.0
         u0 = u_samples[nearest[i]]
@@ -401,7 +567,8 @@ def spline_query_kernel(x, y, nearest, near, knots, coef, bank_coef, u_samples, 
         for i in range(n):
             if not near[i]:
                 continue
-            _, j, t = _local_piece(knots, u[i], u_total, closed)
+            _, j, t = _local_piece(knots, u[i], u_total, closed, piece[i])
+            piece[i] = j
             a0, b0, c0, d0 = coef[0, j, 0], coef[1, j, 0], coef[2, j, 0], coef[3, j, 0]
             a1, b1, c1, d1 = coef[0, j, 1], coef[1, j, 1], coef[2, j, 1], coef[3, j, 1]
             rx = (((a0 * t + b0) * t + c0) * t + d0) - x[i]
@@ -423,7 +590,7 @@ def spline_query_kernel(x, y, nearest, near, knots, coef, bank_coef, u_samples, 
     for i in range(n):
         if not near[i]:
             continue
-        uw, j, t = _local_piece(knots, u[i], u_total, closed)
+        uw, j, t = _local_piece(knots, u[i], u_total, closed, piece[i])
         cx = cy = cz = dx = dy = dz = ex = ey = 0.0
         for k in range(3):
             a, b, c, d = coef[0, j, k], coef[1, j, k], coef[2, j, k], coef[3, j, k]
@@ -443,9 +610,8 @@ def spline_query_kernel(x, y, nearest, near, knots, coef, bank_coef, u_samples, 
             beyond = ((nearest[i] == 0 and (x[i] - ends[0, 0]) * ends[0, 2] + (y[i] - ends[0, 1]) * ends[0, 3] < 0)
                       or (nearest[i] == last
                           and (x[i] - ends[1, 0]) * ends[1, 2] + (y[i] - ends[1, 1]) * ends[1, 3] > 0))
-        # `_surface` at the foot point (uw is already wrapped)
-        jb = _piece(knots, uw)
-        tb = uw - knots[jb]
+        # `_surface` at the foot point (uw is already wrapped; the bank spline has the same knots)
+        jb, tb = j, t
         a, b, c, e = bank_coef[0, jb], bank_coef[1, jb], bank_coef[2, jb], bank_coef[3, jb]
         bank = ((a * tb + b) * tb + c) * tb + e
         bank_rate = (3.0 * a * tb + 2.0 * b) * tb + c
@@ -456,11 +622,11 @@ def spline_query_kernel(x, y, nearest, near, knots, coef, bank_coef, u_samples, 
         g = dz_du / (speed_xy * (scale if scale > 1e-9 else 1e-9))
         gx, gy = g * tx + tan_b * -ty, g * ty + tan_b * tx
         wrapped = uw % u_total if closed else uw
-        half = 0.5 * np.interp(wrapped, u_nodes, width_nodes)
+        half = 0.5 * _interp_at(wrapped, u_nodes, width_nodes, j)
         if not beyond and abs(d) <= half * math.cos(bank) and scale > 0:
             inside[i] = True
             z[i] = cz + d * tan_b
-            mu[i] = np.interp(wrapped, u_nodes, mu_left_nodes if d >= 0 else mu_right_nodes)
+            mu[i] = _interp_at(wrapped, u_nodes, mu_left_nodes if d >= 0 else mu_right_nodes, j)
             length = math.sqrt(gx * gx + gy * gy + 1.0)      # as `normals_from_gradient`
             normal[i, 0], normal[i, 1], normal[i, 2] = -gx / length, -gy / length, 1.0 / length
     return z, normal, mu, inside
