@@ -199,7 +199,7 @@ class FaceTable:
         p0, p1, p2 = (vertices[f[:, k]] for k in range(3))
         e1, e2 = p1 - p0, p2 - p0
         det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-        self.coef = np.column_stack([
+        self.coef = np.column_stack([                  # C-contiguous: grid_query_kernel reads it flat
             p0[:, 0], p0[:, 1],
             e2[:, 1] / det, -e2[:, 0] / det,      # u row
             -e1[:, 1] / det, e1[:, 0] / det,      # v row
@@ -315,31 +315,42 @@ def grid_query_kernel(x, y, origin, h, shape, cell_start, cell_faces, coef, face
 
     Same candidates in the same order, the same barycentric test and heights, the
     highest face wins and among equal heights the larger index (as ``reduceat`` does).
+
+    Written for the generated code: the grid's constants in locals, ``coef`` (C-contiguous,
+    9 per face) read flat at ``9 k + c`` with unsigned indices (no negative-index
+    wraparound per read), every output written once per point (no prior fill).
     """
     n = x.shape[0]
-    z, normal = np.full(n, np.nan), np.empty((n, 3))
-    mu, inside = np.zeros(n), np.zeros(n, np.bool_)
+    z, normal, mu, inside = np.empty(n), np.empty((n, 3)), np.empty(n), np.empty(n, np.bool_)
+    ox, oy, hx, hy = origin[0], origin[1], h[0], h[1]
+    nx, ny = shape[0], shape[1]
+    fnx, fny, unx = float(nx), float(ny), np.uint64(nx)
+    cf = coef.reshape(coef.size)
+    nine, one = np.uint64(9), np.uint64(1)
     for i in range(n):
-        normal[i, 0], normal[i, 1], normal[i, 2] = 0.0, 0.0, 1.0
-        fx = (x[i] - origin[0]) / h[0]
-        fy = (y[i] - origin[1]) / h[1]
-        if not (fx >= 0 and fy >= 0 and fx < shape[0] and fy < shape[1]):   # NaN: outside
-            continue
-        cell = np.int64(fy) * shape[0] + np.int64(fx)
+        xi, yi = x[i], y[i]
+        fx = (xi - ox) / hx
+        fy = (yi - oy) / hy
         best, zbest = -1, -math.inf
-        for j in range(cell_start[cell], cell_start[cell + 1]):
-            k = cell_faces[j]
-            dx, dy = x[i] - coef[k, 0], y[i] - coef[k, 1]
-            u = dx * coef[k, 2] + dy * coef[k, 3]
-            v = dx * coef[k, 4] + dy * coef[k, 5]
-            if u >= -BARY_EPS and v >= -BARY_EPS and u + v <= 1.0 + BARY_EPS:
-                zk = coef[k, 6] + u * coef[k, 7] + v * coef[k, 8]
-                if best < 0 or zk > zbest or (zk == zbest and k > best):
-                    best, zbest = k, zk
+        if fx >= 0 and fy >= 0 and fx < fnx and fy < fny:                    # NaN: outside
+            cell = np.uint64(np.int64(fy)) * unx + np.uint64(np.int64(fx))
+            for j in range(np.uint64(cell_start[cell]), np.uint64(cell_start[cell + one])):
+                k = np.int64(cell_faces[j])
+                r = np.uint64(k) * nine
+                dx, dy = xi - cf[r], yi - cf[r + one]
+                u = dx * cf[r + np.uint64(2)] + dy * cf[r + np.uint64(3)]
+                v = dx * cf[r + np.uint64(4)] + dy * cf[r + np.uint64(5)]
+                if u >= -BARY_EPS and v >= -BARY_EPS and u + v <= 1.0 + BARY_EPS:
+                    zk = cf[r + np.uint64(6)] + u * cf[r + np.uint64(7)] + v * cf[r + np.uint64(8)]
+                    if best < 0 or zk > zbest or (zk == zbest and k > best):
+                        best, zbest = k, zk
         if best >= 0:
             z[i], mu[i], inside[i] = zbest, walk_mu[best], True
             normal[i, 0], normal[i, 1], normal[i, 2] = (face_normal[best, 0], face_normal[best, 1],
                                                         face_normal[best, 2])
+        else:
+            z[i], mu[i], inside[i] = np.nan, 0.0, False
+            normal[i, 0], normal[i, 1], normal[i, 2] = 0.0, 0.0, 1.0
     return z, normal, mu, inside
 
 
