@@ -10,8 +10,9 @@ Roads: ``roads/plank_cleat_10x50.rdf`` (2D), the shipped CRGs
 compiled OpenCRG evaluation, `tireroad.roads.crg_kernel`), the straight one again
 evaluated by pycrg (``evaluator="pycrg"``, the reference), a grid road holding the same
 surface as the straight CRG (its heights at the CRG's nodes: same cells, same bilinear
-interpolation, in x-y), and the 200 000-triangle terrain of `tireroad.benchmarks.roads`
-built in memory.
+interpolation, in x-y), the 3D spline ``roads/spline_s_curve.rdf`` (its wheels on the
+curve's middle) and the 200 000-triangle terrain of `tireroad.benchmarks.roads` built in
+memory.
 
 Ratio rows (issue 15's goal: a CRG contact call <= 1.2x the same method's call on a
 grid or mesh road), per method: the straight CRG's call over the grid's and over the
@@ -85,7 +86,8 @@ def bench_roads():
                        ("CRG", lambda: load_road(straight)),
                        ("CRG curved", lambda: load_road(ROOT / "roads/opencrg/handmade_curved_banked_sloped.crg")),
                        ("CRG by pycrg", lambda: CrgRoad(straight, evaluator="pycrg")),
-                       ("grid of the CRG", lambda: crg_as_grid(load_road(straight)))):
+                       ("grid of the CRG", lambda: crg_as_grid(load_road(straight))),
+                       ("3D spline S curve", lambda: load_road(ROOT / "roads/spline_s_curve.rdf"))):
         try:
             out.append((name, make(), ""))
         except Exception as exc:            # a road kind not in this build: say so in the row
