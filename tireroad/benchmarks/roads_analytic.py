@@ -49,7 +49,7 @@ def cases():
         ("2D plank (roads/plank_cleat_10x50.rdf)", load_road(ROADS_DIR / "plank_cleat_10x50.rdf"),
          _points_2d, "analytic profile"),
         ("3D spline (roads/spline_circle_banked.rdf)", load_road(ROADS_DIR / "spline_circle_banked.rdf"),
-         _points_circle, "KD-tree + Newton projection, points on the road"),
+         _points_circle, "nearest sample (compiled buckets; KD-tree without numba) + Newton projection, points on the road"),
         ("grid bilinear 1001x1001", _grid("bilinear"), _points_grid, "random 1 cm height map"),
         ("grid bicubic 1001x1001", _grid("bicubic"), _points_grid, "scipy NdBSpline (tensor B-spline)"),
     ]
