@@ -14,7 +14,8 @@ over the CPU time of this process (``time.process_time``; wall time on a shared 
 noisier), of the best of bursts of `BURST_STEPS` steps (`best_burst_us`), the floor's too.
 Goals, of the floor: one-point >= 0.70, equivalent volume and enveloping >= 0.35.
 
-The floor's PyBullet calls per step are the loop's: getBasePositionAndOrientation,
+The floor's PyBullet calls per step are the loop's, each once and in the loop's forms
+(`bare_loop`): getBasePositionAndOrientation,
 getBaseVelocity, getMatrixFromQuaternion, getJointStates (all joints at once), one
 getLinkState (forward kinematics, so that the world-frame forces get the current arms),
 4 applyExternalForce and 4 applyExternalTorque (one per wheel link: the API has no batched
@@ -61,9 +62,11 @@ def best_burst_us(burst, seconds: float) -> tuple[float, float]:
     return min(times), float(np.median(times))
 
 
-def bare_loop_rtf(vehicle, seconds: float) -> float:
-    """Real-time factor of the PyBullet loop alone (no contact, no tire model), from its best
-    burst (`best_burst_us`)."""
+def bare_loop(vehicle):
+    """(multibody, step function) of the PyBullet loop alone: each step the calls the full
+    loop makes in the forms it makes them (one chassis read handed on, the wheel kinematics,
+    the forces as lists, the suspension forces, one effort call), a constant vertical load on
+    each wheel in place of the tire."""
     from tireroad.vehicle.multibody import MultibodyVehicle
     from tireroad.vehicle.simulation import Simulation
 
@@ -71,18 +74,29 @@ def bare_loop_rtf(vehicle, seconds: float) -> float:
     mb.reset([0.0, 0.0, 1.0])
     loads = np.zeros((4, 3))
     loads[:, 2] = vehicle.static_wheel_loads()
+    loads, none = loads.tolist(), np.zeros((4, 3)).tolist()
+    spin = [0.0] * 4
     susp_model = Simulation.__new__(Simulation)          # only for suspension_forces
     susp_model.vehicle = vehicle
     Simulation._setup_suspension(susp_model)
 
+    def step():
+        ws = mb.wheel_states(mb.chassis_raw())
+        mb.apply_wheel_load_rows(loads, ws.centers.tolist(), none)
+        susp = susp_model.suspension_forces(ws.travel, ws.travel_rate)
+        mb.apply_joint_effort_list((-susp).tolist() + spin)
+        mb.step()
+    return mb, step
+
+
+def bare_loop_rtf(vehicle, seconds: float) -> float:
+    """Real-time factor of the PyBullet loop alone (`bare_loop`: no contact, no tire model),
+    from its best burst (`best_burst_us`)."""
+    mb, step = bare_loop(vehicle)
+
     def steps(count=BURST_STEPS):
         for _ in range(count):
-            mb.chassis_state()
-            ws = mb.wheel_states()
-            mb.apply_wheel_loads(loads, ws.centers, np.zeros((4, 3)))
-            susp = susp_model.suspension_forces(ws.travel, ws.travel_rate)
-            mb.apply_joint_efforts(-susp, np.zeros(4))
-            mb.step()
+            step()
 
     steps(WARMUP_STEPS)             # untimed: loads the compiled kernels, as settling does for the full loop
     best, _ = best_burst_us(steps, seconds)
@@ -113,18 +127,9 @@ class _TimedPyBullet:
 
 
 def pybullet_calls_us(vehicle, seconds: float) -> dict[str, float]:
-    """Wall us per step inside each PyBullet function the bare loop calls (`bare_loop_rtf`'s
-    loop, its PyBullet calls timed one by one): what is PyBullet's own in the floor."""
-    from tireroad.vehicle.multibody import MultibodyVehicle
-    from tireroad.vehicle.simulation import Simulation
-
-    mb = MultibodyVehicle(vehicle, dt=DT)
-    mb.reset([0.0, 0.0, 1.0])
-    loads = np.zeros((4, 3))
-    loads[:, 2] = vehicle.static_wheel_loads()
-    susp_model = Simulation.__new__(Simulation)
-    susp_model.vehicle = vehicle
-    Simulation._setup_suspension(susp_model)
+    """Wall us per step inside each PyBullet function the bare loop calls (`bare_loop`, its
+    PyBullet calls timed one by one): what is PyBullet's own in the floor."""
+    mb, step = bare_loop(vehicle)
     timed = _TimedPyBullet(mb.p)
     mb.p = timed
     n = int(seconds / DT)
@@ -132,11 +137,7 @@ def pybullet_calls_us(vehicle, seconds: float) -> dict[str, float]:
         for k in range(WARMUP_STEPS + n):
             if k == WARMUP_STEPS:
                 timed.seconds.clear()
-            mb.chassis_state()
-            ws = mb.wheel_states()
-            mb.apply_wheel_loads(loads, ws.centers, np.zeros((4, 3)))
-            mb.apply_joint_efforts(-susp_model.suspension_forces(ws.travel, ws.travel_rate), np.zeros(4))
-            mb.step()
+            step()
     finally:
         mb.p = timed._module
         mb.close()
