@@ -66,12 +66,14 @@ def bare_loop(vehicle):
     """(multibody, step function) of the PyBullet loop alone: each step the calls the full
     loop makes in the forms it makes them (one chassis read handed on, the wheel kinematics,
     the forces as lists, the suspension forces, one effort call), a constant vertical load on
-    each wheel in place of the tire."""
+    each wheel in place of the tire. The steering servo holds the wheels straight, as in
+    every run (its constraint costs PyBullet's step about 5 us)."""
     from tireroad.vehicle.multibody import MultibodyVehicle
     from tireroad.vehicle.simulation import Simulation
 
     mb = MultibodyVehicle(vehicle, dt=DT)
     mb.reset([0.0, 0.0, 1.0])
+    mb.set_steer_targets([0.0] * len(mb.steer_joints))
     loads = np.zeros((4, 3))
     loads[:, 2] = vehicle.static_wheel_loads()
     loads, none = loads.tolist(), np.zeros((4, 3)).tolist()
