@@ -221,6 +221,21 @@ def test_help_on_every_command_from_the_console_script():
     assert [s[1] for s in status[1:]] == list(cli.COMMANDS)
 
 
+def test_top_level_help_loads_no_command_module():
+    """``tireroad --help`` lists the commands from their table: no command's module (nor
+    numba, pybullet) is imported, so it answers in a fraction of a second; a command's own
+    ``--help`` still has its options."""
+    code = ("import sys; from tireroad.cli import main as cli\n"
+            "try:\n    cli.main(['--help'])\nexcept SystemExit:\n    pass\n"
+            "loaded = [m for m in cli.COMMANDS.values() if m[0] in sys.modules]\n"
+            "print('LOADED', len(loaded), 'numba' in sys.modules, 'pybullet' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "LOADED 0 False False" in out, out
+    assert all(name in out for name in cli.COMMANDS)
+    args = cli.build_parser(only={"run"}).parse_args(["run", CAR, FLAT, "--maneuver", "constant", "--out", "o"])
+    assert args.command == "run" and args.maneuver == "constant"
+
+
 def test_console_script_errors_end_to_end(files, tmp_path):
     # the real entry point, stderr as a user sees it (C-level output included)
     cases = [(["run", "nope.toml", FLAT, "--out", str(tmp_path / "a")], 1, "not found"),

@@ -2,7 +2,8 @@
 
 Each sub-command lives in the module of its concept, which provides
 ``add_arguments(parser)`` and ``run(args) -> int``; the table below maps names
-to modules so that ``tireroad --help`` is fast (modules load on use).
+to modules so that ``tireroad --help`` is fast: a module loads (with numba and the
+rest of what its command needs) only when its command is asked for.
 """
 
 from __future__ import annotations
@@ -36,7 +37,9 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only=None) -> argparse.ArgumentParser:
+    """The command line's parser; ``only``: the commands whose options are added (their
+    modules imported), default all (the others are listed with their help)."""
     parser = OneLineParser(
         prog="tireroad",
         description="Fiala tire model on 2D, 3D spline, OpenCRG and mesh roads, with a PyBullet "
@@ -46,6 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
     for name, (module, help_) in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)
         p.set_defaults(_module=module)
+        if only is not None and name not in only:
+            continue
         try:
             importlib.import_module(module).add_arguments(p)
         except ModuleNotFoundError as exc:
@@ -57,7 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    named = next((a for a in argv if not a.startswith("-")), None)     # the command, if any
+    parser = build_parser(only={named} & COMMANDS.keys())
     args = parser.parse_args(argv)
     if not args.command:
         parser.print_help()
