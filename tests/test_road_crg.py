@@ -252,3 +252,17 @@ def test_channel_without_unit_is_refused(tmp_path):
     with pytest.raises(RoadError, match="channel 'long section 3' has no unit") as exc:
         tr.load_road(path)
     assert exc.value.line == line
+
+
+@pytest.mark.parametrize("value", ["1e-320", "1e-9"])
+def test_a_grid_increment_no_scan_has_is_a_located_road_error(tmp_path, value):
+    """The fuzzer's mutation REFERENCE_LINE_INCREMENT = 1e-320: OpenCRG reads it (a u range
+    of 2.2e-319 m), and the evaluation's cell count overflowed (OverflowError, a traceback)."""
+    text = (DATA / "handmade_curved_banked_sloped.crg").read_text(encoding="latin-1")
+    assert "REFERENCE_LINE_INCREMENT = 1.0" in text
+    path = tmp_path / "tiny_step.crg"
+    path.write_text(text.replace("REFERENCE_LINE_INCREMENT = 1.0", f"REFERENCE_LINE_INCREMENT = {value}"),
+                    encoding="latin-1")
+    with pytest.raises(RoadError, match=r"REFERENCE_LINE_INCREMENT.*grid increment .* m; expected at least 1e-06 m") as exc:
+        tr.load_road(path)
+    assert str(path) in str(exc.value)

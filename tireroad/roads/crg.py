@@ -60,6 +60,7 @@ from tireroad.roads.load import register
 DIFF_STEP = 0.01
 EVALUATORS = ("kernel", "pycrg")
 PATH_STEP = 0.1        # m between the samples of the reference path (`CrgRoad.reference_path`)
+MIN_INCREMENT = 1e-6    # m: the finest grid step read (no scan is finer; 1e-320 m overflows cell counts)
 
 # Header sections as pycrg's header reader names them (most specific first), and the
 # ones whose values are numbers OpenCRG uses.
@@ -120,6 +121,7 @@ class CrgRoad(Road):
         grid = self.dataset.grid()
         dv = dv if dv > 0 else float(np.min(np.diff(grid.v)))
         self.increments = (float(du), float(dv))
+        self._check_increments()
         self.grid_shape = grid.z.shape
         self._bounds = self._xy_bounds(grid)
         self._loop_guard = self._closed_line_guard(grid)
@@ -178,6 +180,15 @@ class CrgRoad(Road):
             if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
                 raise RoadError(f"the {name} range is ({lo:g}, {hi:g}) m, of zero or no extent; expected "
                                 f"{name}_min < {name}_max, {what}", self.path, key=f"$ROAD_CRG {keys}")
+
+    def _check_increments(self):
+        """Grid steps below `MIN_INCREMENT` are refused: OpenCRG reads e.g. an increment of
+        1e-320 m, which no scan has and which overflows the evaluation's cell counts."""
+        for step, key in zip(self.increments, ("REFERENCE_LINE_INCREMENT", "LONG_SECTION_V_INCREMENT (or the "
+                                                                          "long sections' spacing)")):
+            if not (math.isfinite(step) and step >= MIN_INCREMENT):
+                raise RoadError(f"grid increment {step:g} m; expected at least {MIN_INCREMENT:g} m", self.path,
+                                key=f"$ROAD_CRG {key}")
 
     def _xy_bounds(self, grid) -> tuple[float, float, float, float]:
         """x-y box of the road's left and right edges and its reference line."""
