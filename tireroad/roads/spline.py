@@ -249,11 +249,11 @@ class SplineRoad(Road):
     def query(self, x, y) -> RoadQuery:
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
-        n_pts = len(x)
-        finite = np.isfinite(x) & np.isfinite(y)
         if jit.ENABLED:
             xs, ys, k, near = nearest_sample_kernel(x, y, *self._buckets, self._reach)
             return RoadQuery(*spline_query_kernel(xs, ys, k, near, *self._kernel_data()))
+        n_pts = len(x)
+        finite = np.isfinite(x) & np.isfinite(y)
         xs, ys = np.where(finite, x, 0.0), np.where(finite, y, 0.0)
         dist, k = self.tree.query(np.column_stack([xs, ys]))
         # a point farther than the widest half-width (+ sampling slack) from every sample is off road
@@ -506,15 +506,21 @@ def _piece(knots, u):
 
 
 @jit.kernel
+def _piece_from(knots, u, hint):
+    """`_piece` of u, trying piece ``hint`` first: the same answer, without the bisection
+    where the hint holds u (a Newton step, a point's width and mu, mostly stay in one)."""
+    last = knots.shape[0] - 2
+    if 0 <= hint <= last and knots[hint] <= u and (u < knots[hint + 1] or hint == last):
+        return hint
+    return _piece(knots, u)
+
+
+@jit.kernel
 def _local_piece(knots, u, u_total, closed, hint=-1):
     """u wrapped into one lap on a closed road, the index of its spline piece and
-    the parameter within that piece (u - its first knot), in m. ``hint``: a piece to try
-    first (the same answer as `_piece`'s when it holds u; a Newton step mostly stays)."""
+    the parameter within that piece (u - its first knot), in m. ``hint``: as `_piece_from`'s."""
     uw = u % u_total if closed else u
-    last = knots.shape[0] - 2
-    j = hint
-    if not (0 <= j <= last and knots[j] <= uw and (uw < knots[j + 1] or j == last)):
-        j = _piece(knots, uw)
+    j = _piece_from(knots, uw, hint)
     return uw, j, uw - knots[j]
 
 
@@ -522,7 +528,7 @@ def _local_piece(knots, u, u_total, closed, hint=-1):
 def _interp_at(x, xp, fp, hint):
     """``np.interp(x, xp, fp)`` at one x (xp increasing, at least 2 nodes): numba's
     np.interp, which follows numpy's C code, to the bit, without its arrays (about 0.1 us a
-    call). ``hint``: the piece of xp to try first (`_local_piece`)."""
+    call). ``hint``: the piece of xp to try first (`_piece_from`)."""
     n = xp.shape[0]
     if math.isnan(x):
         return x
@@ -530,7 +536,7 @@ def _interp_at(x, xp, fp, hint):
         return fp[0]
     if x >= xp[n - 1]:
         return fp[n - 1]
-    j = hint if 0 <= hint <= n - 2 and xp[hint] <= x < xp[hint + 1] else _piece(xp, x)
+    j = _piece_from(xp, x, hint)
     if xp[j] == x:
         return fp[j]
     slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
