@@ -1025,6 +1025,19 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
 
 
 @_inlined
+def _binned_cell(v, vpos, vbin, vbin_inv, vbin_last, nv):
+    """The long-section cell of v on uneven long sections (the one `_index_v`'s bisection
+    finds): from the bins ``vbin`` (`CrgTables.vbin`), walked down or up to the cell that
+    holds v (inlined: no call)."""
+    iv = vbin[min(max(int((v - vpos[0]) * vbin_inv), 0), vbin_last)]
+    while iv > 0 and v < vpos[iv]:
+        iv -= 1
+    while iv < nv - 2 and v >= vpos[iv + 1]:
+        iv += 1
+    return iv
+
+
+@_inlined
 def _full_pass(points, count, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside):
     """`crg_query_kernel`'s answers at the points ``points[:count]`` (indices into ``uu``,
     ``vv``, m), every case: off the road, holes, border modes, the shortcut across cell
@@ -1056,11 +1069,7 @@ def _full_pass(points, count, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, 
             else:                                    # the cell `_index_v`'s bisection finds:
                 iv = iv_last                         # the last point's if v is in it (mostly),
                 if not (v >= vpos[iv] and v < vpos[iv + 1]):
-                    iv = vbin[min(max(int((v - vpos[0]) * vbin_inv), 0), vbin_last)]    # else from the bins
-                    while iv > 0 and v < vpos[iv]:
-                        iv -= 1
-                    while iv < nv - 2 and v >= vpos[iv + 1]:
-                        iv += 1
+                    iv = _binned_cell(v, vpos, vbin, vbin_inv, vbin_last, nv)      # else from the bins
                     iv_last = iv
                 fv = min(max((v - vpos[iv]) * vinv[iv], 0.0), 1.0)
             z00 = z[iu, iv]
@@ -1100,11 +1109,7 @@ def _full_pass(points, count, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, 
                     if even:
                         kv, kfv = _cell((pv - cv0) / dv, nv)
                     else:
-                        kv = vbin[min(max(int((pv - vpos[0]) * vbin_inv), 0), vbin_last)]
-                        while kv > 0 and pv < vpos[kv]:
-                            kv -= 1
-                        while kv < nv - 2 and pv >= vpos[kv + 1]:
-                            kv += 1
+                        kv = _binned_cell(pv, vpos, vbin, vbin_inv, vbin_last, nv)
                         kfv = min(max((pv - vpos[kv]) * vinv[kv], 0.0), 1.0)
                     h00 = z[ku, kv]
                     h10 = z[ku + 1, kv] - h00
