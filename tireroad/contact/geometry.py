@@ -457,13 +457,20 @@ def horizontal_frame(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def patch_layout(r0: float, width: float, reach: float = PATCH_REACH[0]):
-    """Stencil spacing (m), reach (m) and lattice node offsets (k − m) of the patch stencil,
-    along the heading (``reach`` · R0) and across: ((step, reach, nodes), (step, reach, nodes))."""
+    """Stencil spacing d (m), reach r (m) and lattice node numbers k of the patch stencil,
+    along the heading (``reach`` · R0) and across: ((d, r, k), (d, r, k)).
+
+    A node sits at k d − φ from the stencil's centre, φ in [0, d) its lattice phase, and
+    weighs max(1 − |k d − φ| / r, 0): with m = ceil(r / d) (r = m d up to round-off) only
+    k = 1 − m … m can weigh anything, so those 2m are the nodes. (Nodes beyond, always of
+    weight 0, would change no fit, mean or test of `patch_plane`: a term of weight 0 adds
+    an exact 0 to each sum.)
+    """
     out = []
     for scale, step, reach in ((r0, PATCH_STEP[0], reach), (width, PATCH_STEP[1], PATCH_REACH[1])):
         d, r = step * scale, reach * scale
         m = int(np.ceil(r / d - 1e-9))
-        out.append((d, r, np.arange(2 * m + 2) - m))
+        out.append((d, r, np.arange(2 * m) - m + 1))
     return tuple(out)
 
 
@@ -525,11 +532,11 @@ def patch_plane(z, ok, mu, e, p, xi, w, tent, r0, width, rise=np.inf, ridge=PATC
     Why a plane through a stencil (Chrono::Vehicle's FOUR_POINTS idea, with more
     points): the normal of the grid cell under a point describes 1 cm of a scanned
     road; at a block edge it tilts by 60° and more, which no tire sees. The stencil
-    reaches ±0.3 R0 along the heading (nodes 0.15 R0 apart; Chrono's dx is 0.1 R0)
-    and ±0.4 WIDTH across (0.2 WIDTH apart; Chrono's dy is 0.3 WIDTH): about the half
+    reaches ±0.3 R0 along the heading (`PATCH_REACH`; nodes 0.1 R0 apart, Chrono's dx)
+    and ±0.45 WIDTH across (0.15 WIDTH apart; Chrono's dy is 0.3 WIDTH): about the half
     contact length of a loaded tire, so the plane is that of the contact patch, with
-    enough samples (about 25 with weight) that a joint under a row or a column does
-    not decide it. `PATCH_PASSES` weighted least-squares fits z = a + b ξ + c w
+    enough samples (6 × 6 with weight, `patch_layout`) that a joint under a row or a
+    column does not decide it. `PATCH_PASSES` weighted least-squares fits z = a + b ξ + c w
     (`solve_plane`; where the samples cannot tell a slope, all in one row or column as
     at a road edge, it is level): the first with the tent weights, each next one with
     each sample's weight ramped from its tent weight (on or above the previous plane)
