@@ -234,9 +234,10 @@ def test_the_pinned_step_call_always_gets_its_first_calls_types(car, maneuver, m
 
 
 def test_a_steps_loads_are_its_own_though_the_loop_refills_one_answer(car):
-    """The loop's compiled step fills the same answer arrays every step (`Simulation._out`):
-    ``sim.loads`` of a step must stay that step's values after later steps, equal the answer
-    it was taken from, and a look at the state (`tire_loads`) must not change it."""
+    """The loop's compiled step fills the same answer arrays every step (`Simulation._out`,
+    and the wheel states it computes, `Simulation._ws`): ``sim.loads`` and ``sim.wheels`` of
+    a step must stay that step's values after later steps, equal the arrays they were taken
+    from, and a look at the state (`tire_loads`) must not change them."""
     make, start = ROADS["cleat"]
     with Simulation(car, make(), make_maneuver("constant", 36.0), contact="one_point", settle_time=SETTLE,
                     start=start) as sim:
@@ -248,12 +249,20 @@ def test_a_steps_loads_are_its_own_though_the_loop_refills_one_answer(car):
         np.testing.assert_array_equal(loads.force, sim._out[0][simulation.VEC_FORCE])
         np.testing.assert_array_equal(loads.fz, sim._out[2][simulation.SCA_FZ])
         assert sim.loads is loads                              # made once a step
+        wheels = sim.wheels
+        assert sim.wheels is wheels and not np.shares_memory(wheels.centers, sim._ws.centers)
+        held_wheels = {f.name: np.array(getattr(wheels, f.name), copy=True) for f in dataclasses.fields(wheels)}
+        for name in ("centers", "spin_axes"):
+            np.testing.assert_array_equal(getattr(loads, name), getattr(wheels, name), err_msg=name)
         look = sim.tire_loads(sim.wheels)
         assert not np.shares_memory(look.force, sim._out[0])
         sim.run(0.05)                                          # the car moves on the cleat's approach
-        assert sim.loads is not loads
+        assert sim.loads is not loads and sim.wheels is not wheels
         assert not np.array_equal(sim.loads.point, held["point"])
+        assert not np.array_equal(sim.wheels.centers, held_wheels["centers"])
         for name, value in held.items():
             np.testing.assert_array_equal(getattr(loads, name), value, err_msg=name)
+        for name, value in held_wheels.items():
+            np.testing.assert_array_equal(getattr(wheels, name), value, err_msg=name)
         assert np.all(np.isfinite(sim.suspension_force))
         assert not np.shares_memory(sim.suspension_force, sim._out[2])

@@ -137,8 +137,18 @@ def _wheel_channels_numpy(out, basis, spin_axes, force, moment, point, centers, 
 def _wheel_kinematics_kernel(s, offsets, steer_slots):
     n = offsets.shape[0]
     vec = np.empty((4, n, 3))           # centers, axes, velocities, carrier rates: one box, views
-    sca = np.zeros((4, n))              # omega, travel, travel rate, steer
+    sca = np.empty((4, n))              # omega, travel, travel rate, steer
+    _wheel_kinematics_into(s, offsets, steer_slots, vec, sca)
+    return vec, sca
+
+
+@kernel
+def _wheel_kinematics_into(s, offsets, steer_slots, vec, sca):
+    """`wheel_kinematics` into ``vec`` (4, n, 3) and ``sca`` (4, n), its rows as `step_wheels`'."""
+    n = offsets.shape[0]
     steer_rate = np.zeros(n)
+    for i in range(n):
+        sca[3, i] = 0.0
     for k in range(steer_slots.shape[0]):
         sca[3, steer_slots[k]] = s[18 + 2 * (8 + k)]
         steer_rate[steer_slots[k]] = s[19 + 2 * (8 + k)]
@@ -161,7 +171,6 @@ def _wheel_kinematics_kernel(s, offsets, steer_slots):
         for k in range(3):
             vec[0, i, k] = s[k] + vec[0, i, k]
             vec[3, i, k] = s[15 + k] + steer_rate[i] * s[5 + 3 * k]
-    return vec, sca
 
 
 @kernel
@@ -644,14 +653,26 @@ def step_answer(n: int):
     return np.zeros((4, n, 3)), np.zeros((n, 3, 3)), np.zeros((14, n)), np.zeros((4, n), np.bool_)
 
 
-def contact_tire_step(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel, travel_rate,
-                      susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit, prev, valid, mob,
-                      drive_total, brake_total, shares, limits, steer, record, row, monitor=None, call=None,
-                      out=None):
+def step_wheels(n: int):
+    """New arrays for the wheel states `contact_tire_step` computes from the multibody's
+    state: vec (4, n, 3) (centers, spin axes, velocities, carrier rates) and sca (4, n)
+    (omega, travel, travel rate, steer), `wheel_kinematics`' arrays in rows."""
+    return np.zeros((4, n, 3)), np.zeros((4, n))
+
+
+def contact_tire_step(road, method, wheels, susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit,
+                      prev, valid, mob, drive_total, brake_total, shares, limits, record, row, monitor=None,
+                      call=None, out=None):
     """The powertrain (`powertrain_torques`), the contact patch
     (`tireroad.contact.fused.contact_patch`, the road's query inside) and `tire_step` in one
     compiled call: the step of a vehicle whose wheels share one contact method, from the
     wheel states and the driver's total torques to the loads.
+
+    ``wheels``: the wheel states, `tireroad.vehicle.multibody.WheelStates`' arrays (centers,
+    spin_axes, velocities, carrier_rates, omega, travel, travel_rate, steer); or (s, offsets,
+    steer_slots, vec, sca): the multibody's state vector and its geometry, from which the call
+    computes them first (`wheel_kinematics`) into `step_wheels`' vec, sca. The loop's form:
+    it saves the kinematics' own call and its arrays.
 
     ``road``, ``method``: the records of `tireroad.roads.compiled.kernel_road` and
     `tireroad.contact.fused.method_record`; ``drive_total``, ``brake_total`` (N m) and
@@ -685,16 +706,16 @@ def contact_tire_step(road, method, centers, spin_axes, velocities, carrier_rate
         in_contact, on_road, clamped (the contact guard's), touching (in contact and on the road).
 
     ``call``: what calls the kernel, by default its dispatcher; a loop whose every call has
-    the same argument types passes a `tireroad.jit.PinnedCall` of ``contact_tire_step.kernel``.
+    the same argument types passes a `tireroad.jit.PinnedCall` of ``contact_tire_step.kernel``
+    (``contact_tire_step.state_kernel`` for the state vector's form of ``wheels``).
     """
     check = monitor is not None
     state = monitor.kernel_state() if check else _NO_MONITOR
-    out = step_answer(omega.shape[0]) if out is None else out
-    answer = (call or _contact_tire_step_kernel)(road, method, centers, spin_axes, velocities, carrier_rates, omega,
-                                                 travel, travel_rate, susp, fk, ik, transient, smoothing, starts, u,
-                                                 v, float(t), float(dt), implicit, prev, valid, mob,
-                                                 float(drive_total), float(brake_total), shares, limits, steer,
-                                                 record, row, check, *state, *out)
+    out = step_answer(fk.shape[0]) if out is None else out
+    kernel = call or (_contact_tire_step_kernel if len(wheels) == 8 else _state_step_kernel)
+    answer = kernel(road, method, *wheels, susp, fk, ik, transient, smoothing, starts, u, v, float(t), float(dt),
+                    implicit, prev, valid, mob, float(drive_total), float(brake_total), shares, limits, record, row,
+                    check, *state, *out)
     return (*answer, *out)
 
 
@@ -703,8 +724,8 @@ if jit.ENABLED:
 
     @kernel
     def _contact_tire_step_kernel(road, method, centers, spin_axes, velocities, carrier_rates, omega, travel,
-                                  travel_rate, susp, fk, ik, transient, smoothing, starts, u, v, t, dt, implicit,
-                                  prev, valid, mob, drive_total, brake_total, shares, limits, steer, record, row,
+                                  travel_rate, steer, susp, fk, ik, transient, smoothing, starts, u, v, t, dt,
+                                  implicit, prev, valid, mob, drive_total, brake_total, shares, limits, record, row,
                                   check, stepped, lim, prev_f, prev_d, runs, active, new, values,
                                   vec, basis_o, sca, flags):
         n = omega.shape[0]
@@ -738,4 +759,17 @@ if jit.ENABLED:
                     basis_o[i, j, k] = basis[i, j, k]
         return True, which, index, group, value, fresh
 
+    @kernel
+    def _state_step_kernel(road, method, s, offsets, steer_slots, wvec, wsca, susp, fk, ik, transient, smoothing,
+                           starts, u, v, t, dt, implicit, prev, valid, mob, drive_total, brake_total, shares, limits,
+                           record, row, check, stepped, lim, prev_f, prev_d, runs, active, new, values,
+                           vec, basis_o, sca, flags):
+        _wheel_kinematics_into(s, offsets, steer_slots, wvec, wsca)
+        return _contact_tire_step_kernel(road, method, wvec[0], wvec[1], wvec[2], wvec[3], wsca[0], wsca[1],
+                                         wsca[2], wsca[3], susp, fk, ik, transient, smoothing, starts, u, v, t, dt,
+                                         implicit, prev, valid, mob, drive_total, brake_total, shares, limits,
+                                         record, row, check, stepped, lim, prev_f, prev_d, runs, active, new,
+                                         values, vec, basis_o, sca, flags)
+
     contact_tire_step.kernel = _contact_tire_step_kernel
+    contact_tire_step.state_kernel = _state_step_kernel

@@ -357,11 +357,18 @@ class MultibodyVehicle:
 
         chassis : `chassis_raw`'s tuple of this instant, if the caller has read it; else read here.
         """
-        p, cid, body = self.p, self.client, self.body
+        return WheelStates(*wheel_kinematics(self.state_vector(chassis), self._wheel_offsets, self._steer_slots))
+
+    def state_vector(self, chassis=None) -> np.ndarray:
+        """`wheel_kinematics`' input: the chassis state and one getJointStates in one vector
+        (``chassis`` as `wheel_states`')."""
         pos, _, rot, v, w = self.chassis_raw() if chassis is None else chassis
-        joints = p.getJointStates(body, self._state_joints, cid)
-        s = np.fromiter(chain(pos, rot, v, w, *map(_POSITION_AND_RATE, joints)), float, self._state_size)
-        return WheelStates(*wheel_kinematics(s, self._wheel_offsets, self._steer_slots))
+        joints = self.p.getJointStates(self.body, self._state_joints, self.client)
+        return np.fromiter(chain(pos, rot, v, w, *map(_POSITION_AND_RATE, joints)), float, self._state_size)
+
+    def kinematics_constants(self) -> tuple:
+        """`wheel_kinematics`' constants after the state vector: (offsets, steer_slots)."""
+        return self._wheel_offsets, self._steer_slots
 
     def _joint_frames(self) -> np.ndarray:
         """Suspension joint origins (4,3) m in the chassis frame, as PyBullet loaded them, after

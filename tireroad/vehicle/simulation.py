@@ -39,7 +39,7 @@ import signal
 import threading
 import time as _time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -52,11 +52,11 @@ from tireroad.errors import SimulationError
 from tireroad.tire.fiala import Fiala, TransientState, non_finite_input_error
 from tireroad.vehicle.monitor import Monitor
 from tireroad.jit import PinnedCall
-from tireroad.vehicle.multibody import ChassisState, MultibodyVehicle
+from tireroad.vehicle.multibody import ChassisState, MultibodyVehicle, WheelStates
 from tireroad.tire.properties import TirePlausibilityWarning, damping_message
 from tireroad.vehicle.kernels import (FLAG_CLAMPED, FLAG_ON_ROAD, FLAG_TOUCHING, SCA_ALPHA, SCA_EFFORTS,
                                       SCA_FZ, SCA_KAPPA, SCA_MEMORY, SCA_MU, SCA_PEN, SCA_SUSPENSION, VEC_FORCE,
-                                      VEC_MOMENT, VEC_NORMAL, VEC_POINT, contact_kinematics, contact_tire_step, cross, step_answer, dot, spin_torques,  # noqa: F401
+                                      VEC_MOMENT, VEC_NORMAL, VEC_POINT, contact_kinematics, contact_tire_step, cross, step_answer, step_wheels, dot, spin_torques,  # noqa: F401
                                       suspension_forces, tire_loads_to_world, tire_step, unit, wheel_centre_loads,
                                       wheel_channels)
 from tireroad.formats.channels import CORNERS, WHEEL_LOAD_UNITS, WHEEL_LOADS
@@ -212,6 +212,11 @@ def quaternion_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:
     q[k] = (r[k, i] + r[i, k]) / s
     q[3] = (r[k, j] - r[j, k]) / s
     return tuple(q)
+
+
+def _copied(ws: WheelStates) -> WheelStates:
+    """Wheel states of arrays of their own (copies of ``ws``'s)."""
+    return WheelStates(*(getattr(ws, f.name).copy() for f in fields(ws)))
 
 
 def interrupted(exc: BaseException) -> bool:
@@ -597,12 +602,16 @@ class Simulation:
         self._setup_suspension()
         self._fused = self._fused_setup()
         # the loop's step call: its argument types never change within a simulation
-        self._step_call = PinnedCall(contact_tire_step.kernel) if self._one_call() else None
+        self._step_call = PinnedCall(contact_tire_step.state_kernel) if self._one_call() else None
         self._out = step_answer(len(CORNERS)) if self._one_call() else None    # the loop's step answer
         if self._out is not None:          # ... and its rows PyBullet and the event log take, as views
             vec, _, sca, flags = self._out
             self._rows = (vec[:3], sca[SCA_EFFORTS].ravel(), flags[FLAG_ON_ROAD], flags[FLAG_TOUCHING])
             assert np.shares_memory(self._rows[1], sca)
+            # the wheel states the step computes from the multibody's state vector, and their views
+            wvec, wsca = step_wheels(len(CORNERS))
+            self._kinematics = (*self.mb.kinematics_constants(), wvec, wsca)
+            self._ws = WheelStates(*wvec, *wsca)
         self.driver = Driver(maneuver, vehicle, *self.start, path=path)
         self.warnings: list[str] = self._circle_warnings()
         self.powertrain = Powertrain(vehicle)
@@ -622,10 +631,10 @@ class Simulation:
         self.monitor = Monitor.for_vehicle(vehicle, strict)
         self.stop_reason = None
         self._loads: StepLoads | None = None
-        self._loads_of = None              # the wheel states of a step whose loads are in `_out`
+        self._loads_pending = False        # the last step's loads are in `_out` (and its wheels in `_ws`)
+        self._wheels: WheelStates | None = None
         self._chassis_raw = None
         self._chassis = None
-        self.wheels = None
         self.controls = None
         self.suspension_force = np.zeros(4)
         self._prev_velocity = None
@@ -737,7 +746,9 @@ class Simulation:
         checks (reported by `_monitor`). Else the separate functions below.
         """
         if drive is None and self._one_call():
-            out = self._contact_tire_loads(ws, 0.0, 0.0, False, row, check)
+            wheels = (ws.centers, ws.spin_axes, ws.velocities, ws.carrier_rates, ws.omega, ws.travel,
+                      ws.travel_rate, ws.steer)
+            out = self._contact_tire_loads(wheels, 0.0, 0.0, False, row, check)
             if out is not None:
                 return self._packed_loads(out, ws)
         point, normal, pen, mu, in_contact, on_road, clamped = self._patches(ws)
@@ -768,21 +779,20 @@ class Simulation:
         contact method for all wheels, and records of the road and the method."""
         return self._fused is not None and len(self.groups) == 1 and self.groups[0].record is not None
 
-    def _contact_tire_loads(self, ws, drive_total, brake_total, implicit, row, check, call=None, out=None):
+    def _contact_tire_loads(self, wheels, drive_total, brake_total, implicit, row, check, call=None, out=None):
         """The step's contact, tire and suspension in one compiled call (`contact_tire_step`)
         from the driver's total torques: its packed answer (vec, basis, sca, flags), in
-        ``out`` or in new arrays, and the step taken (`_take_step`). ``implicit`` (a step, not
-        a look, with steady-state tires): the slip forces implicit in the torques. None where
-        the contact method refuses the inputs (the caller's path then raises); ``call`` as
-        `contact_tire_step`'s."""
+        ``out`` or in new arrays, and the step taken (`_take_step`). ``wheels``, ``call`` as
+        `contact_tire_step`'s; ``implicit`` (a step, not a look, with steady-state tires): the
+        slip forces implicit in the torques. None where the contact method refuses the inputs
+        (the caller's path then raises)."""
         f, h = self._fused, self._implicit
         valid = implicit and h.memory is not None
         record = row is not None
         ok, which, index, _, value, fresh, *out = contact_tire_step(
-            self._road_record, self.groups[0].record, ws.centers, ws.spin_axes, ws.velocities, ws.carrier_rates,
-            ws.omega, ws.travel, ws.travel_rate, f.suspension, f.fk, f.ik, f.transient, f.smoothing, f.starts,
-            f.u, f.v, self.tire_time, self.dt, implicit, h.memory if valid else f.prev, valid, f.mobility,
-            drive_total, brake_total, *self._power, ws.steer, record, row if record else f.row,
+            self._road_record, self.groups[0].record, wheels, f.suspension, f.fk, f.ik, f.transient, f.smoothing,
+            f.starts, f.u, f.v, self.tire_time, self.dt, implicit, h.memory if valid else f.prev, valid,
+            f.mobility, drive_total, brake_total, *self._power, record, row if record else f.row,
             self.monitor if check else None, call, out)
         if not ok:
             return None
@@ -965,13 +975,21 @@ class Simulation:
     def loads(self) -> StepLoads | None:
         """The last step's tire loads (for the loop's one compiled call: copies of its answer,
         made on first access)."""
-        if self._loads is None and self._loads_of is not None:
-            self._loads = self._packed_loads([a.copy() for a in self._out], self._loads_of)
+        if self._loads is None and self._loads_pending:
+            self._loads = self._packed_loads([a.copy() for a in self._out], self.wheels)
         return self._loads
 
     @loads.setter
     def loads(self, value: StepLoads | None) -> None:
-        self._loads, self._loads_of = value, None
+        self._loads, self._loads_pending = value, False
+
+    @property
+    def wheels(self) -> WheelStates | None:
+        """The last step's wheel states (for the loop's one compiled call: copies of the rows
+        it fills, made on first access)."""
+        if self._wheels is None and self._loads_pending:
+            self._wheels = _copied(self._ws)
+        return self._wheels
 
     @property
     def chassis(self) -> ChassisState | None:
@@ -999,7 +1017,11 @@ class Simulation:
         mb = self.mb
         raw = mb.chassis_raw()
         pos, _, rot, vel, _ = raw
-        ws = mb.wheel_states(raw)
+        one = self._one_call()
+        if one:                           # the step's call computes the wheel states into `_ws`
+            state, ws = mb.state_vector(raw), self._ws
+        else:
+            ws = mb.wheel_states(raw)
         yaw = math.atan2(rot[3], rot[0])
         speed_fwd = rot[0] * vel[0] + rot[3] * vel[1] + rot[6] * vel[2]     # (R^T v)_x
         if controls is None:
@@ -1009,15 +1031,17 @@ class Simulation:
         row = (self.writer.next_row()[CHASSIS_COLUMNS:].reshape(17, 4)
                if recording and self._fused is not None else None)
         loads = out = None
-        if self._one_call():
-            out = self._contact_tire_loads(ws, controls.drive_torque, controls.brake_torque,
-                                           self._implicit is not None, row, record, self._step_call, self._out)
+        if one:
+            out = self._contact_tire_loads((state, *self._kinematics), controls.drive_torque,
+                                           controls.brake_torque, self._implicit is not None, row, record,
+                                           self._step_call, self._out)
         if out is not None:               # the answer's rows (views made once), one list each for PyBullet
             wheel_rows, efforts, on_road, touching = self._rows
             mb.apply_wheel_load_rows(*wheel_rows.tolist())
             self._command(controls)
             mb.apply_joint_effort_list(efforts.tolist())
-            self._loads, self._loads_of = None, ws      # `loads` made from the answer when asked for
+            self._loads = self._wheels = None       # `loads`, `wheels` made from the answer when asked for
+            self._loads_pending = True
             drive = brake = None          # the compiled step ran the monitor: `_monitor` reports only
         else:
             drive = self.powertrain.drive(controls.drive_torque, ws.omega)
@@ -1034,7 +1058,9 @@ class Simulation:
             self.loads, on_road, touching = loads, loads.on_road, loads.in_contact
         susp = self.suspension_force
         self._chassis_raw, self._chassis = raw, None
-        self.wheels, self.controls = ws, controls
+        if out is None:
+            self._wheels = _copied(ws) if one else ws
+        self.controls = controls
         if record:
             self._log_wheel_events(on_road, touching)
             self._monitor(loads, ws, drive, brake)
