@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import tireroad as tr
 from tireroad.contact import geometry as g
 from tireroad.contact import kernels as K
 from tireroad.roads import rough
