@@ -266,6 +266,40 @@ def test_the_compiled_nearest_sample_is_the_kd_trees(circle, s_curve, name):
     assert 0.1 < near.mean() < 0.9                      # both kinds are there
 
 
+@pytest.mark.parametrize("name", ["s curve", "tight circle"])
+def test_a_points_answer_is_its_own_whatever_else_the_query_holds(circle, s_curve, name, monkeypatch):
+    """Each point's Newton iteration stops on its own step: a contact patch's points queried
+    together (with 100 far points in the same call) answer to the bit what each answers
+    alone, in the compiled and in the numpy path, and the two paths agree to round-off."""
+    from tireroad import jit
+
+    road = {"s curve": s_curve, **tight_roads()}[name]
+    rng = np.random.default_rng(21)
+    path = road.reference_path()
+    s = rng.uniform(0.0, path.s[-1], 30)
+    cx = np.interp(s, path.s, path.x) + rng.uniform(-2.0, 2.0, 30)
+    cy = np.interp(s, path.s, path.y) + rng.uniform(-2.0, 2.0, 30)
+    x = np.concatenate([(cx[:, None] + rng.uniform(-0.2, 0.2, (30, 36))).ravel(), rng.uniform(-30, 30, 100)])
+    y = np.concatenate([(cy[:, None] + rng.uniform(-0.2, 0.2, (30, 36))).ravel(), rng.uniform(-30, 30, 100)])
+    answers = {}
+    for compiled in (True, False) if jit.ENABLED else (False,):
+        with monkeypatch.context() as mp:
+            mp.setattr(jit, "ENABLED", compiled)
+            together = road.query(x, y)
+            pick = rng.choice(len(x), 150, replace=False)
+            for i in pick:
+                alone = road.query(x[i:i + 1], y[i:i + 1])
+                for field in ("z", "normal", "mu", "inside"):
+                    np.testing.assert_array_equal(getattr(alone, field)[0], getattr(together, field)[i],
+                                                  err_msg=f"{field} of point {i}")
+        answers[compiled] = together
+    assert 0.3 < answers[False].inside.mean() < 0.95
+    if jit.ENABLED:
+        np.testing.assert_array_equal(answers[True].inside, answers[False].inside)
+        np.testing.assert_allclose(answers[True].z, answers[False].z, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(answers[True].normal, answers[False].normal, rtol=0, atol=1e-12)
+
+
 def test_the_compiled_interpolation_is_numpys_to_the_bit():
     """`_interp_at` (the spline query's width and mu between rows) against np.interp at
     random points, at the nodes, outside both ends, at inf and NaN, on uneven nodes."""

@@ -40,7 +40,8 @@ Geometry (our definitions where the Adams text gives none):
 Projection (x, y) -> (u, d): nearest of a dense sampling of the centre line
 (spacing at most a tenth of the tightest radius and 0.5 m), then a few vectorized
 safeguarded Newton steps on ``f(u) = (C(u) - P) . C'(u) = 0`` inside the bracket of
-the neighbouring samples.
+the neighbouring samples, each point's until its own step is within `NEWTON_TOL`: a
+point's answer is that of the point alone, whatever else the query holds.
 
 The nearest sample comes from a KD-tree (numpy path) or, compiled, from square
 buckets of the samples searched ring by ring (`nearest_sample_kernel`): the same
@@ -195,20 +196,22 @@ class SplineRoad(Road):
         if not self.closed:
             lo, hi = np.maximum(lo, 0.0), np.minimum(hi, self.u_total)
         u = u0.copy()
+        todo = np.arange(len(u))                  # the points still iterating
         for _ in range(NEWTON_STEPS):
-            c, d1, d2 = self._centre_derivatives(self._wrap(u), 2)
-            rx, ry = c[:, 0] - x, c[:, 1] - y
+            ut, lt, ht = u[todo], lo[todo], hi[todo]
+            c, d1, d2 = self._centre_derivatives(self._wrap(ut), 2)
+            rx, ry = c[:, 0] - x[todo], c[:, 1] - y[todo]
             f = rx * d1[:, 0] + ry * d1[:, 1]
             fp = d1[:, 0] ** 2 + d1[:, 1] ** 2 + rx * d2[:, 0] + ry * d2[:, 1]
             # keep the root bracketed: f < 0 below the foot point, > 0 above it
-            lo = np.where(f < 0, u, lo)
-            hi = np.where(f > 0, u, hi)
-            step = np.where(fp > 0, u - f / np.where(fp > 0, fp, 1.0), np.nan)
-            ok = (step >= lo) & (step <= hi)
-            new = np.where(ok, step, 0.5 * (lo + hi))
-            done = np.max(np.abs(new - u), initial=0.0) <= NEWTON_TOL
-            u = new
-            if done:
+            lt = np.where(f < 0, ut, lt)
+            ht = np.where(f > 0, ut, ht)
+            step = np.where(fp > 0, ut - f / np.where(fp > 0, fp, 1.0), np.nan)
+            ok = (step >= lt) & (step <= ht)
+            new = np.where(ok, step, 0.5 * (lt + ht))
+            u[todo], lo[todo], hi[todo] = new, lt, ht
+            todo = todo[np.abs(new - ut) > NEWTON_TOL]
+            if not todo.size:
                 break
         uw = self._wrap(u)
         c, d1, _ = self._centre_derivatives(uw)
@@ -553,8 +556,8 @@ def spline_query_kernel(x, y, nearest, near, knots, coef, bank_coef, u_samples, 
                         u_nodes, width_nodes, mu_left_nodes, mu_right_nodes, h):
     """`SplineRoad.query` after the KD-tree search: projection, height, normal, mu, on-road.
 
-    The same safeguarded Newton iterations (stopped for all points together, as the
-    numpy code does), the same formulas; the bank spline is evaluated in Horner form
+    The same safeguarded Newton iterations (each point's until its own step is within
+    `NEWTON_TOL`, as the numpy code does), the same formulas; the bank spline is evaluated in Horner form
     (scipy sums its powers otherwise: round-off).
     """
     n = x.shape[0]
@@ -568,11 +571,10 @@ def spline_query_kernel(x, y, nearest, near, knots, coef, bank_coef, u_samples, 
         lo[i], hi[i], u[i] = u0 - h, u0 + h, u0
         if not closed:
             lo[i], hi[i] = max(lo[i], 0.0), min(hi[i], u_total)
-    for _ in range(NEWTON_STEPS):
-        change = 0.0
-        for i in range(n):
-            if not near[i]:
-                continue
+    for i in range(n):
+        if not near[i]:
+            continue
+        for _ in range(NEWTON_STEPS):
             _, j, t = _local_piece(knots, u[i], u_total, closed, piece[i])
             piece[i] = j
             a0, b0, c0, d0 = coef[0, j, 0], coef[1, j, 0], coef[2, j, 0], coef[3, j, 0]
@@ -589,10 +591,10 @@ def spline_query_kernel(x, y, nearest, near, knots, coef, bank_coef, u_samples, 
                 hi[i] = u[i]
             step = u[i] - f / fp if fp > 0 else np.nan
             new = step if (step >= lo[i] and step <= hi[i]) else 0.5 * (lo[i] + hi[i])
-            change = max(change, abs(new - u[i]))
+            change = abs(new - u[i])
             u[i] = new
-        if change <= NEWTON_TOL:
-            break
+            if not change > NEWTON_TOL:
+                break
     for i in range(n):
         if not near[i]:
             continue
