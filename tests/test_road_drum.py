@@ -112,6 +112,49 @@ def test_flat_top_two_cleats_direction_and_mu(tmp_path):
     assert road.height(mid, 0.2) == pytest.approx(0.005, abs=1e-12)    # 0.165 m from the edge: off
 
 
+DRUM_VARIANTS = {
+    "flat tops, two oblique cleats": (" DIAMETER = 2000\n NUMBER_CLEATS = 2\n CLEAT_STARTING_ANGLE = 30\n"
+                                      " CLEAT_HEIGHT = 20\n CLEAT_LENGTH = 100\n CLEAT_DIRECTION = 30\n"
+                                      " MU_FACTOR_CLEAT = 0.5\n OFFSET = 5\n MU = 0.9\n"),
+    "curved tops, bevels, three cleats": (" DIAMETER = 2500\n NUMBER_CLEATS = 3\n CLEAT_HEIGHT = 15\n"
+                                          " CLEAT_LENGTH = 40\n CLEAT_BEVEL_EDGE_LENGTH = 5\n"
+                                          " CURVED_CLEAT_SURFACE = 1\n Y_COORD_DRUM_CENTER = 30\n"),
+    "rounded edges, a groove": (" DIAMETER = 1700\n NUMBER_CLEATS = 1\n CLEAT_HEIGHT = -10\n"
+                                " CLEAT_LENGTH = 30\n CLEAT_BEVEL_EDGE_LENGTH = 5\n CLEAT_EDGE_ROUNDED = 1\n"
+                                " X_COORD_DRUM_CENTER = 400\n"),
+}
+
+
+@pytest.mark.parametrize("name", ["bare", "shipped cleat", *DRUM_VARIANTS])
+def test_the_compiled_view_answers_as_the_numpy_view_to_the_bit(tmp_path, name, monkeypatch):
+    """`drum_view_kernel` (the curved view a contact method queries every step) against
+    `DrumView.query`'s numpy formulas: random points round the top (on and off the drum,
+    on the cleats' walls, tops and bevels), a top on a cleat and between them, NaN and inf."""
+    from tireroad import jit
+
+    if not jit.ENABLED:
+        pytest.skip("numba is off (TIREROAD_JIT=0): the numpy view is the only one")
+    path = {"bare": BARE, "shipped cleat": CLEAT}.get(name) or drum_file(tmp_path, DRUM_VARIANTS[name])
+    drum = tr.load_road(path)
+    rng = np.random.default_rng(4)
+    lead = drum.x_center + drum.radius * drum.start_angle
+    for top in (lead + 0.01, lead - 0.3, lead + 1.7):
+        x = np.concatenate([top + rng.uniform(-1.5 * drum.radius, 1.5 * drum.radius, 3000),
+                            top + rng.uniform(-0.15, 0.15, 3000), [np.nan, np.inf, top]])
+        y = np.concatenate([rng.uniform(-0.3, 0.3, 6000), [0.0, 0.0, -np.inf]])
+        view = drum.view(top)
+        fast = view.query(x, y)
+        with monkeypatch.context() as mp:
+            mp.setattr(jit, "ENABLED", False)
+            slow = view.query(x, y)
+        assert 0.3 < slow.inside.mean() < 0.9
+        for field in ("z", "normal", "mu", "inside"):
+            np.testing.assert_array_equal(getattr(fast, field), getattr(slow, field), err_msg=f"{field}, top {top}")
+    if drum.count:
+        on_cleat = drum.view(lead + 0.01).query(np.array([lead + 0.01]), np.array([0.0]))
+        assert on_cleat.z[0] > drum.offset + 0.5 * abs(drum.cleat.height) or drum.cleat.height < 0
+
+
 @pytest.mark.parametrize("params, key", [
     (" DIAMETER = -2500\n", "DIAMETER"),
     (" DIAMETER = 2500\n NUMBER_CLEATS = 1.5\n", "NUMBER_CLEATS"),

@@ -98,9 +98,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tireroad import jit
 from tireroad.formats import units as U
 from tireroad.formats.propfile import Block, PropertyFile
 from tireroad.roads.base import Road, RoadQuery, normals_from_gradient
+from tireroad.roads.profile_kernel import profile_values_kernel
 from tireroad.roads.rdf2d import MAX_DIRECTION, Plank, positive
 
 SPEED = {"length": 1, "time": -1}
@@ -203,6 +205,22 @@ class DrumRoad(Road):
         h, hs, hy, mu_f = self.profile(x, y)
         return _answers(self, finite, h, hs, hy, mu_f)
 
+    def kernel_constants(self) -> tuple:
+        """What `drum_view_kernel` takes after the points and the top (made once): radius,
+        centre x, y, cleat count, pitch, leading edge, tan_dir, flat top (sagging), offset,
+        mu, and the cleat's `profile_values_kernel` kind and parameters (-1 and none for a
+        bare drum) and length."""
+        if getattr(self, "_kernel_constants", None) is None:
+            bare = self.cleat is None or self.count == 0
+            kind, params = (-1, np.zeros(0)) if bare else self.cleat.kernel_params()
+            self._kernel_constants = (
+                float(self.radius), float(self.x_center), float(self.y_center), int(self.count),
+                0.0 if bare else self.circumference / self.count, self.x_center + self.radius * self.start_angle,
+                float(self.tan_dir), bool(not bare and not self.curved_top and self.cleat.height > 0),
+                float(self.offset), float(self.mu_road), int(kind), np.ascontiguousarray(params, dtype=float),
+                0.0 if bare else float(self.cleat.length))
+        return self._kernel_constants
+
     # -- the curved surface -----------------------------------------------------------------
     def view(self, s: float) -> "DrumView":
         """The curved surface with circumference coordinate ``s`` (m) at the top, the top at x = s."""
@@ -248,6 +266,10 @@ class DrumView(Road):
         return self.drum.path
 
     def query(self, x, y) -> RoadQuery:
+        if jit.ENABLED:
+            return RoadQuery(*drum_view_kernel(np.asarray(x, dtype=float).reshape(-1),
+                                               np.asarray(y, dtype=float).reshape(-1), self.top,
+                                               *self.drum.kernel_constants()))
         x, y, finite = _finite(x, y)
         d = self.drum
         h, hs, hy, mu_f = d.profile(x, y)
@@ -278,6 +300,46 @@ class OnTop:
         patch = type(patches[0])          # the method's `ContactPatch`
         return patch(**{k: np.concatenate([getattr(p, k) for p in patches])
                         for k in patch.__dataclass_fields__})
+
+
+@jit.kernel
+def drum_view_kernel(x, y, top, radius, x_center, y_center, count, pitch, lead, tan_dir, sag_top, offset,
+                     mu_road, kind, params, length):
+    """`DrumView.query` compiled (`DrumRoad.kernel_constants` after ``top``): z, normal, mu,
+    inside (N,). The same formulas in the same order: `DrumRoad.profile`, the curved view,
+    `_answers`."""
+    n = x.shape[0]
+    xs, ys, finite = np.empty(n), np.empty(n), np.empty(n, np.bool_)
+    for i in range(n):
+        finite[i] = math.isfinite(x[i]) and math.isfinite(y[i])
+        xs[i], ys[i] = (x[i], y[i]) if finite[i] else (0.0, 0.0)
+    h, slope, dz_dyr, mu_f = np.zeros(n), np.zeros(n), np.zeros(n), np.ones(n)
+    if kind >= 0 and count > 0:
+        u = np.empty(n)
+        for i in range(n):
+            u[i] = (xs[i] + (ys[i] - y_center) * tan_dir - lead) % pitch      # from a leading edge
+        profile_values_kernel(kind, params, u, np.zeros(n), h, slope, dz_dyr, mu_f)
+        if sag_top:                       # a flat cleat top: its middle stands lower than its edges
+            for i in range(n):
+                if u[i] < length:
+                    low = h[i] - u[i] * (length - u[i]) / (2.0 * radius)
+                    slope[i] = slope[i] - (length - 2.0 * u[i]) / (2.0 * radius) if low > 0 else 0.0
+                    h[i] = max(low, 0.0)
+    z, normal, mu, inside = np.empty(n), np.empty((n, 3)), np.empty(n), np.empty(n, np.bool_)
+    floor = (1e-6 * radius) ** 2
+    for i in range(n):
+        v = xs[i] - top
+        r = radius + h[i]
+        on = finite[i] and abs(v) < radius
+        root = math.sqrt(max(r * r - v * v, floor))
+        gx = (r * slope[i] - v) / root if on else 0.0
+        gy = r * (slope[i] * tan_dir) / root if on else 0.0
+        length_n = math.sqrt(gx * gx + gy * gy + 1.0)          # as `normals_from_gradient`
+        normal[i, 0], normal[i, 1], normal[i, 2] = -gx / length_n, -gy / length_n, 1.0 / length_n
+        z[i] = root - radius + offset if on else np.nan
+        mu[i] = mu_road * mu_f[i] if on else 0.0
+        inside[i] = on
+    return z, normal, mu, inside
 
 
 def _finite(x, y):
