@@ -88,16 +88,7 @@ def sweep(road, tire, start, direction, length, heading):
     return c, y, deepest_overlap(road, c, y, r0, width), on.mean(axis=1)
 
 
-# The one-point follower drops out at a ragged edge with 40-50 % of the footprint on the road
-# and its middle overlapping by 15-20 mm: the patch-scale plane that orients it
-# (`geometry.patch_plane_at`) tilts 13-17 deg across the level setts where the edge cuts its
-# stencil, and the shoulder rule then discounts the overlap under the shoulder still on the
-# road (G + w (n.y)/n_z). Not fixed here: strict, so that a fix shows.
-ONE_POINT_EDGE = pytest.mark.xfail(strict=True, reason="one-point follower: the patch plane tilts at a "
-                                   "ragged edge, the shoulder rule drops the contact")
-CASES = [pytest.param(line, m, marks=ONE_POINT_EDGE if m == "one_point" and line.startswith("sideways") and
-                      line not in ("sideways over the right edge, x = 0.6",) else ())
-         for line in LINES for m in METHODS]
+CASES = [(line, m) for line in LINES for m in METHODS]
 
 
 @pytest.fixture(scope="module")

@@ -378,7 +378,8 @@ def camber_prior(n: np.ndarray, y: np.ndarray, cos0: np.ndarray) -> np.ndarray:
     return dot(n, y) / np.maximum(cos0, MIN_CHORD_COSINE)
 
 
-def solve_plane(weights, xi, w, depth, prior_b, prior_c, xi_scale, w_scale, ridge=1e-6):
+def solve_plane(weights, xi, w, depth, prior_b, prior_c, xi_scale, w_scale, ridge=1e-6, votes_b=0.0,
+                votes_c=0.0):
     """Weighted least-squares depth plane ζ = a + b ξ + c w per wheel, batched.
 
     Parameters
@@ -390,6 +391,9 @@ def solve_plane(weights, xi, w, depth, prior_b, prior_c, xi_scale, w_scale, ridg
         sample spread, where the samples cannot tell (all in one column or one strip).
     xi_scale, w_scale : float, m
         Extent of the sample grid along ξ and w (sets the ridge).
+    votes_b, votes_c : float or ndarray (N,), m²
+        Further pull toward ``prior_b``, ``prior_c``, added to the ridge (weight times m²
+        of spread: the votes of samples lying on the prior plane; default 0, none).
 
     Returns
     -------
@@ -408,7 +412,7 @@ def solve_plane(weights, xi, w, depth, prior_b, prior_c, xi_scale, w_scale, ridg
     wm = (weights * w).sum(axis=1) / s0
     dm = (weights * depth).sum(axis=1) / s0
     dx, dw, dd = xi - xm[:, None], w - wm[:, None], depth - dm[:, None]
-    lb, lc = ridge * s0 * xi_scale ** 2, ridge * s0 * w_scale ** 2
+    lb, lc = ridge * s0 * xi_scale ** 2 + votes_b, ridge * s0 * w_scale ** 2 + votes_c
     sxx = (weights * dx * dx).sum(axis=1) + lb
     sww = (weights * dw * dw).sum(axis=1) + lc
     sxw = (weights * dx * dw).sum(axis=1)
@@ -441,6 +445,10 @@ PATCH_PASSES = 3
 # Ridge of the patch fit (`solve_plane`): small enough to leave the slope of a plane exact
 # to round-off, so that the methods stay exact on planes.
 PATCH_RIDGE = 1e-12
+# Where part of the stencil is off the road (its edge, a NaN hole), its missing tent weight
+# votes for a level plane (`patch_plane`), spread as the whole stencil is (`stencil_spread`),
+# this many votes per unit of weight (the value is `kernels.PATCH_PULL`).
+PATCH_PULL = K.PATCH_PULL
 
 
 def horizontal_frame(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -494,6 +502,17 @@ def patch_stencil(at: np.ndarray, e: np.ndarray, p: np.ndarray, r0: float, width
     return px.ravel(), py.ravel(), XI, W, tent.reshape(n, -1)
 
 
+def stencil_spread(tent, xi, w):
+    """Tent-weighted variances (m²) of the stencil's offsets ``xi`` and ``w`` (N, K) about their
+    weighted means: the spread along and across of a whole stencil, (N,) each."""
+    s = tent.sum(axis=1)
+    out = []
+    for v in (xi, w):
+        d = v - ((tent * v).sum(axis=1) / s)[:, None]
+        out.append((tent * d * d).sum(axis=1) / s)
+    return out
+
+
 def patch_plane(z, ok, mu, e, p, xi, w, tent, r0, width, rise=np.inf, ridge=PATCH_RIDGE):
     """The patch-scale road plane from the stencil samples: normal, height at the stencil
     centre, mu, and whether any sample was on the road.
@@ -534,10 +553,21 @@ def patch_plane(z, ok, mu, e, p, xi, w, tent, r0, width, rise=np.inf, ridge=PATC
     at a road edge, it is level): the first with the tent weights, each next one with
     each sample's weight ramped from its tent weight (on or above the previous plane)
     to 0 at `BRIDGE_DEPTH` below it, so that joints and holes, which the tire bridges,
-    drop out. With less than half of the stencil's tent weight on the road (at its edge,
-    over a hole) the slopes fade toward level with the share on it. All weights are
-    continuous, so the plane moves continuously with the wheel. On any plane every
-    sample lies on it and every fit is the plane exactly, whatever its slope.
+    drop out. Where part of the stencil is off the road (at its edge, over a NaN hole) the
+    tent weight missing there votes for a level plane in every fit (`PATCH_PULL` votes per
+    unit of weight, spread along and across as the whole stencil's samples are:
+    `stencil_spread`): the part of the road still under the stencil, a column or two at a
+    ragged edge, cannot tell a slope across over its few centimetres, least of all after
+    the bridging passes have dropped its samples in the joints, and the road beyond the
+    edge is unknown; roads are built level but for a few per cent. (Before, the plane
+    tilted by up to 50° across level setts where a ragged edge cut the stencil, and the
+    one-point follower's shoulder rule dropped the contact of a tire pressed 15-20 mm into
+    the setts still under it.) The plane then leans toward level by the share of the
+    stencil off the road: on a road of 10 % grade and 3 % cross slope (6° of tilt) by 1-2°
+    with most of the stencil on the road, by 5° at a quarter. Where the whole stencil is on
+    the road nothing votes. All weights are continuous, so the plane moves continuously
+    with the wheel. On any plane every sample lies on it and, with the whole stencil on the
+    road, every fit is the plane exactly, whatever its slope.
     """
     n, k = len(e), xi.shape[1]
     z2, ok2 = z.reshape(n, k), ok.reshape(n, k)
@@ -546,15 +576,15 @@ def patch_plane(z, ok, mu, e, p, xi, w, tent, r0, width, rise=np.inf, ridge=PATC
     zero_z = np.where(ok2, z2, 0.0)
     zeros = np.zeros(n)
     wgt = np.where(any_ok[:, None], base, 1.0)          # off the road: a level plane, unused
+    # the stencil's weight off the road votes for level, spread as the whole stencil
+    missing = PATCH_PULL * np.where(ok2, 0.0, tent).sum(axis=1)
+    spread_xi, spread_w = stencil_spread(tent, xi, w)
+    votes_b, votes_c = missing * spread_xi, missing * spread_w
     for _ in range(PATCH_PASSES):
-        a, b, c = solve_plane(wgt, xi, w, zero_z, zeros, zeros, r0, width, ridge)
+        a, b, c = solve_plane(wgt, xi, w, zero_z, zeros, zeros, r0, width, ridge, votes_b, votes_c)
         residual = zero_z - (a[:, None] + b[:, None] * xi + c[:, None] * w)
         keep = np.clip(1.0 + residual / BRIDGE_DEPTH, 0.0, 1.0) * np.clip(2.0 - residual / rise, 0.0, 1.0)
         wgt = np.where(any_ok[:, None], base * keep, 1.0)
-    # with less than half the stencil's weight on the road (at its edge, over a hole) the
-    # slopes fade toward level with that share: a corner of samples cannot tell the plane
-    fade = np.minimum(2.0 * base.sum(axis=1) / tent.sum(axis=1), 1.0)
-    b, c = b * fade, c * fade
     normal = normalize(UP[None, :] - b[:, None] * e - c[:, None] * p)
     total = np.maximum(base.sum(axis=1), 1e-300)
     mu_mean = (base * np.where(ok2, mu.reshape(n, k), 0.0)).sum(axis=1) / total

@@ -22,6 +22,10 @@ NO_ROAD_DEPTH = 1.0e3
 # (`Enveloping._evaluate_numpy`, step 4): a cam off the road counts as a quarter of a cam's
 # spread (about that of an average cam: (l_s/2)² along, WIDTH²/12 across) of votes for them.
 OFF_ROAD_PULL = 0.25
+# Votes for a level plane per unit of the patch stencil's tent weight off the road, spread as the
+# whole stencil (`geometry.patch_plane`, `geometry.PATCH_PULL`): the missing part counts as if
+# it lay level, so that the column or two left on the road at a ragged edge cannot tilt it.
+PATCH_PULL = 1.0
 LEAN_COS = math.cos(math.radians(60.0))      # geometry.LEAN_UNCAPPED
 
 
@@ -244,7 +248,7 @@ def _camber_prior(n0, n1, n2, y0, y1, y2, cos0):
 
 
 @kernel
-def _solve_plane(wgt, xi, w, depth, prior_b, prior_c, xi_scale, w_scale, ridge):
+def _solve_plane(wgt, xi, w, depth, prior_b, prior_c, xi_scale, w_scale, ridge, votes_b, votes_c):
     """`geometry.solve_plane` for one wheel: samples (M,) → (a, b, c), centred sums."""
     s0 = xm = wm = dm = 0.0
     for k in range(wgt.shape[0]):
@@ -255,7 +259,7 @@ def _solve_plane(wgt, xi, w, depth, prior_b, prior_c, xi_scale, w_scale, ridge):
         dm += q * depth[k]
     s0 = max(s0, 1e-300)
     xm, wm, dm = xm / s0, wm / s0, dm / s0
-    lb, lc = ridge * s0 * xi_scale ** 2, ridge * s0 * w_scale ** 2
+    lb, lc = ridge * s0 * xi_scale ** 2 + votes_b, ridge * s0 * w_scale ** 2 + votes_c
     sxx = sww = sxw = rb = rc = 0.0
     for k in range(wgt.shape[0]):
         q = wgt[k]
@@ -421,7 +425,7 @@ def volume_contact(c, y, frames, cos0, height0, depth_q, n0, mu0, ok0, phase, pz
             total = max(total, 1e-300)
             prior_c = _camber_prior(n0[i, 0], n0[i, 1], n0[i, 2], y[i, 0], y[i, 1], y[i, 2], cos0[i])
             a, b, cc = _solve_plane(wgt[:n_s], xs[:n_s], ws[:n_s], ds[:n_s], 0.0, prior_c,
-                                    half_length, 0.5 * width, fit_ridge)
+                                    half_length, 0.5 * width, fit_ridge, 0.0, 0.0)
             nx, ny, nz = _plane_normal(frames, i, b, cc, y)
             gx = gw = gd = mu_sum = 0.0
             for q in range(n_s):
@@ -606,7 +610,7 @@ def enveloping_contact(c, y, frames, cos0, depth_q, n0, mu0, ok0, phase, pz, z, 
             d_pts[q] = cam_depth[q] if valid[q] else 0.0
         prior_c = _camber_prior(n0[i, 0], n0[i, 1], n0[i, 2], y[i, 0], y[i, 1], y[i, 2], cos0[i])
         ridge = fit_ridge + OFF_ROAD_PULL * (K * L - s0) / s0
-        a, b, cc = _solve_plane(wgt, xi_pts, w_pts, d_pts, 0.0, prior_c, l_s, 0.5 * width, ridge)
+        a, b, cc = _solve_plane(wgt, xi_pts, w_pts, d_pts, 0.0, prior_c, l_s, 0.5 * width, ridge, 0.0, 0.0)
         nx, ny, nz = _plane_normal(frames, i, b, cc, y)
         on_road[i] = ok0[i] and lane_ok
         volume = 0.0
@@ -691,6 +695,21 @@ def patch_stencil(at, y, dx, rx, kx, dw, rw, kw, offset):
 
 
 @kernel
+def _spread(q, v):
+    """Weighted variance (m²) of ``v`` (K,) about its weighted mean, weights ``q`` (`geometry.stencil_spread`)."""
+    s = t = 0.0
+    for k in range(q.shape[0]):
+        s += q[k]
+        t += q[k] * v[k]
+    mean = t / s
+    var = 0.0
+    for k in range(q.shape[0]):
+        d = v[k] - mean
+        var += q[k] * d * d
+    return var / s
+
+
+@kernel
 def patch_fit(z, ok, mu, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge):
     """`geometry.patch_plane`: normal (N, 3), height, mu (N,) and any_ok (N,) from the stencil."""
     m, K = xi.shape[0], xi.shape[1]
@@ -698,7 +717,7 @@ def patch_fit(z, ok, mu, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge
     base, wgt, zz = np.empty(K), np.empty(K), np.empty(K)
     for i in range(m):
         found = False
-        total = mu_sum = tent_sum = 0.0
+        total = mu_sum = missing = 0.0
         for k in range(K):
             q = i * K + k
             base[k] = tent[i, k] if ok[q] else 0.0
@@ -706,13 +725,16 @@ def patch_fit(z, ok, mu, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge
             found = found or base[k] > 0
             total += base[k]
             mu_sum += base[k] * (mu[q] if ok[q] else 0.0)
-            tent_sum += tent[i, k]
+            missing += 0.0 if ok[q] else tent[i, k]
         a = b = c = 0.0
         if found:                                   # off the road the plane is level (not fitted)
+            missing *= PATCH_PULL                   # the weight off the road votes for level
+            votes_b = missing * _spread(tent[i], xi[i]) if missing > 0 else 0.0
+            votes_c = missing * _spread(tent[i], w[i]) if missing > 0 else 0.0
             for k in range(K):
                 wgt[k] = base[k]
             for p in range(passes):
-                a, b, c = _solve_plane(wgt, xi[i], w[i], zz, 0.0, 0.0, r0, width, ridge)
+                a, b, c = _solve_plane(wgt, xi[i], w[i], zz, 0.0, 0.0, r0, width, ridge, votes_b, votes_c)
                 if p == passes - 1:                 # the last pass's weights are not used
                     break
                 for k in range(K):
@@ -721,8 +743,6 @@ def patch_fit(z, ok, mu, hf, xi, w, tent, r0, width, passes, bridge, rise, ridge
                     wgt[k] = base[k] * keep
         any_ok[i] = found
         mu_o[i] = mu_sum / max(total, 1e-300)
-        fade = min(2.0 * total / tent_sum, 1.0)
-        b, c = b * fade, c * fade
         if found:
             v0 = -b * hf[i, 0] - c * hf[i, 2]
             v1 = -b * hf[i, 1] - c * hf[i, 3]
