@@ -31,6 +31,7 @@ import numpy as np
 import pytest
 
 import tireroad as tr
+from tireroad.contact import geometry as g
 from tireroad.roads import rough
 
 from test_contact_bounds import cylinder_bottom, deepest_overlap, road_change, wheel_axes
@@ -135,7 +136,8 @@ def test_a_millimetre_over_nan_edges_changes_the_penetration_by_little(road, swe
     assert not failures, "; ".join(failures)
 
 
-def test_compiled_and_numpy_agree_at_the_ragged_edge(road, sweeps, methods, monkeypatch):
+@pytest.mark.parametrize("name", METHODS)
+def test_compiled_and_numpy_agree_at_the_ragged_edge(road, sweeps, methods, monkeypatch, name):
     from tireroad import jit
 
     if not jit.ENABLED:
@@ -143,7 +145,7 @@ def test_compiled_and_numpy_agree_at_the_ragged_edge(road, sweeps, methods, monk
     c, y, _, on_share = sweeps("sideways over the left edge, x = 0.6")
     edge = (on_share > 0.0) & (on_share < 1.0)            # the poses with samples off the road
     c, y = c[edge][::5], y[edge][::5]
-    m = methods["enveloping"]
+    m = methods[name]
     fast = m.evaluate(road, c, y)
     with monkeypatch.context() as mp:
         mp.setattr(jit, "ENABLED", False)
@@ -151,3 +153,77 @@ def test_compiled_and_numpy_agree_at_the_ragged_edge(road, sweeps, methods, monk
     for field in ("point", "normal", "penetration", "in_contact", "mu", "on_road", "volume", "clamped"):
         np.testing.assert_allclose(np.asarray(getattr(fast, field), float), np.asarray(getattr(slow, field), float),
                                    rtol=1e-9, atol=1e-9, err_msg=field)
+
+
+# -- the patch plane where its stencil leaves the road ----------------------------------------
+@pytest.fixture(scope="module")
+def level_setts():
+    """Setts with level tops at one height (no tilt, crown or height scatter; joints 20-60 mm
+    deep, 0.5 mm noise) and ragged NaN edges over 10 cm: every patch plane on it should be
+    level but for what the joints and the noise lean it."""
+    surface = rough.cobblestone(length=3.0, width=2.0, seed=5, tilt_sd=0.0, height_sd=0.0, crown=0.0,
+                                hole_fraction=0.0, edge_nan=0.1)
+    return rough.as_grid_road(surface)
+
+
+def edge_poses(tire, n=3000, seed=11):
+    """Wheel centres near both edges of the 2 m wide test roads (|y| 0.7..1.0 m), yawed up to
+    0.3 rad either way and a third of them driving backwards; spin axes level."""
+    rng = np.random.default_rng(seed)
+    side = rng.choice([-1.0, 1.0], n)
+    c = np.column_stack([rng.uniform(0.4, 2.6, n), side * rng.uniform(0.7, 1.0, n),
+                         np.full(n, tire.unloaded_radius - 0.01)])
+    yaw = rng.uniform(-0.3, 0.3, n) + np.where(rng.uniform(size=n) < 0.3, np.pi, 0.0)
+    return c, wheel_axes(yaw, np.zeros(n))
+
+
+def stencil_share(road, c, y, r0, width):
+    """Share of the patch stencil's tent weight on the road (`geometry.patch_stencil`)."""
+    e, p = g.horizontal_frame(y)
+    px, py, _, _, tent = g.patch_stencil(c, e, p, r0, width)
+    q = road.query(px, py)
+    ok = (np.asarray(q.inside) & np.isfinite(q.z)).reshape(tent.shape)
+    return np.where(ok, tent, 0.0).sum(axis=1) / tent.sum(axis=1)
+
+
+def test_the_patch_plane_stays_level_over_level_setts_where_its_stencil_leaves_the_road(level_setts, tire):
+    """A column or two of the stencil left on the road cannot tell a slope across: the missing
+    weight votes for level (`geometry.PATCH_PULL`). Before, the plane tilted by up to 50 deg
+    here, which the one-point follower's shoulder rule turned into drop-outs."""
+    r0, width = tire.unloaded_radius, tire.width
+    c, y = edge_poses(tire)
+    share = stencil_share(level_setts, c, y, r0, width)
+    n, _, _, any_ok = g.patch_plane_at(level_setts, c, y, r0, width)
+    tilt = np.degrees(np.arccos(np.clip(n[:, 2], -1.0, 1.0)))
+    full, part = share == 1.0, any_ok & (share < 1.0)
+    assert full.sum() > 500 and part.sum() > 1000 and (part & (share < 0.5)).sum() > 300, "must cut the stencil"
+    # 40 % or more of the stencil off the road: level within 3 deg
+    worst = tilt[part & (share < 0.6)].max()
+    assert worst < 3.0, f"tilt {worst:.1f} deg with 40 % or more of the stencil off the road"
+    # any part off the road: no more tilt than whole stencils show (where the joints lean the
+    # plane by up to 7 deg, at the 99th percentile by 3 deg)
+    assert tilt[part].max() <= tilt[full].max(), (tilt[part].max(), tilt[full].max())
+    p_part, p_full = np.percentile(tilt[part], 99), np.percentile(tilt[full], 99)
+    assert p_part < p_full + 1.0, f"99 % of partial stencils tilt < {p_part:.1f} deg, of whole ones {p_full:.1f} deg"
+
+
+def test_the_one_point_follower_keeps_the_contact_of_the_setts_at_a_ragged_edge(level_setts, tire):
+    """No drop-out: on level setts at a ragged edge the one-point follower's penetration is
+    the deepest vertical overlap of its samples on the road (its plane is level, so the
+    shoulder rule discounts ~nothing): > 0 wherever the rigid tire's middle half overlaps
+    the road by 5 mm, and not above the rigid tire's deepest overlap (that of its dense
+    bottom line, `test_contact_bounds`, which allows 2 mm for what lies between its points)."""
+    r0, width = tire.unloaded_radius, tire.width
+    c, y = edge_poses(tire, n=1500, seed=12)
+    c[:, 2] += 0.01 - np.random.default_rng(13).uniform(0.0, 0.03, len(c))    # overlaps 0-30 mm
+    share = stencil_share(level_setts, c, y, r0, width)
+    p = tr.make_contact("one_point", tire).evaluate(level_setts, c, y)
+    pen = np.where(p.in_contact, p.penetration, 0.0)
+    middle = deepest_overlap(level_setts, c, y, r0, 0.5 * width)
+    ref = deepest_overlap(level_setts, c, y, r0, width)
+    edge = (share < 1.0) & (middle > 0.005)
+    assert edge.sum() > 200, "must press the tire into the setts at the edge"
+    drop = np.flatnonzero(edge & (pen <= 0.0))
+    assert not drop.size, (f"{drop.size} drop-outs, e.g. overlap {middle[drop[0]]:.4f} m of the middle, "
+                           f"{share[drop[0]]:.0%} of the stencil on the road")
+    assert np.all(pen <= np.where(np.isfinite(ref), ref, 0.0) + 0.002)

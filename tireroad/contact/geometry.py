@@ -447,7 +447,8 @@ PATCH_PASSES = 3
 PATCH_RIDGE = 1e-12
 # Where part of the stencil is off the road (its edge, a NaN hole), its missing tent weight
 # votes for a level plane (`patch_plane`), spread as the whole stencil is (`stencil_spread`),
-# this many votes per unit of weight (the value is `kernels.PATCH_PULL`).
+# this many votes per unit of weight (the value is `kernels.PATCH_PULL`): as if the missing
+# part lay level. Level, not the wheel's attitude: a wheel's camber is not the road's.
 PATCH_PULL = K.PATCH_PULL
 
 
@@ -556,17 +557,16 @@ def patch_plane(z, ok, mu, e, p, xi, w, tent, r0, width, rise=np.inf, ridge=PATC
     drop out. Where part of the stencil is off the road (at its edge, over a NaN hole) the
     tent weight missing there votes for a level plane in every fit (`PATCH_PULL` votes per
     unit of weight, spread along and across as the whole stencil's samples are:
-    `stencil_spread`): the part of the road still under the stencil, a column or two at a
-    ragged edge, cannot tell a slope across over its few centimetres, least of all after
-    the bridging passes have dropped its samples in the joints, and the road beyond the
-    edge is unknown; roads are built level but for a few per cent. (Before, the plane
-    tilted by up to 50° across level setts where a ragged edge cut the stencil, and the
-    one-point follower's shoulder rule dropped the contact of a tire pressed 15-20 mm into
-    the setts still under it.) The plane then leans toward level by the share of the
-    stencil off the road: on a road of 10 % grade and 3 % cross slope (6° of tilt) by 1-2°
-    with most of the stencil on the road, by 5° at a quarter. Where the whole stencil is on
-    the road nothing votes. All weights are continuous, so the plane moves continuously
-    with the wheel. On any plane every sample lies on it and, with the whole stencil on the
+    `stencil_spread`): the road beyond the edge is unknown, roads are built level but for a
+    few per cent, and the column or two of samples left at a ragged edge cannot tell a slope
+    across, least of all once the bridging passes have dropped those in its joints (the
+    plane tilted by up to 50° across level setts there; the one-point follower's shoulder
+    rule then lost the contact of a tire pressed 15-20 mm into the setts). On a sloped road
+    the plane leans toward level by the share off the road: on a 10 % grade with 3 % cross
+    slope (6° of tilt) by 1.7° (median) with more than half of the stencil on the road,
+    by 5° with a quarter to a half. Where the whole stencil is on the road nothing votes.
+    All weights are continuous, so the plane moves continuously with the wheel. On any
+    plane every sample lies on it and, with the whole stencil on the
     road, every fit is the plane exactly, whatever its slope.
     """
     n, k = len(e), xi.shape[1]

@@ -10,6 +10,11 @@ WIDTH only where a shoulder meets the road, below). Three steps, two road querie
    on a 1 cm scan that tilts by 60° at a block edge, and a tangent plane that steep put
    the disc's "lowest point" 0.2 m off and gave 245 mm of penetration at 27 mm of overlap.
    With ``iterations`` > 1 the plane is fitted again around the previous contact point.
+   Where part of the stencil is off the road (a ragged edge, a NaN hole) the missing part
+   counts as level (`geometry.PATCH_PULL`): the column or two left on the road at an edge
+   cannot tell a slope across, and a plane they tilted (by 13-17°, up to 50°, across level
+   setts) made the shoulder rule of step 2 discount the overlap under the shoulder still
+   on the road: no contact of a tire pressed 15-20 mm into it.
 2. The disc's lowest point along −n, l = c − R0 z_w (z_w: n projected onto the wheel
    plane), and samples of the tire's bottom around it: on the disc at arc positions
    ξ = CONTOUR_ROWS · R0 (±0.35 R0, denser near l) and, across the tread, at
@@ -30,8 +35,9 @@ WIDTH only where a shoulder meets the road, below). Three steps, two road querie
 The character of a one-point follower stays: no enveloping, the penetration traces a
 cleat or a step with jumps where the samples cross its edges (by the step less the
 disc's rise at that sample) and the normal leans over its flanks (a longitudinal force).
-Off the road samples drop out: a wheel leaving the road uses the part still on it, and
-has no contact once no sample is on it. `base.guard` caps the penetration at the deepest
+Off the road samples drop out: a wheel leaving the road uses the part still on it, its
+plane leaning toward level by the share of the stencil off the road, and has no contact
+once no sample is on it. `base.guard` caps the penetration at the deepest
 gap sampled (which the method never exceeds) and counts any correction.
 
 Penetration rate (what the damping of Fz should see; callers compute it, the patch
