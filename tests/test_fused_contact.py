@@ -4,7 +4,8 @@ inside, `tireroad.roads.compiled`) against each method's own compiled path.
 Both run the same kernels on the same arrays, so the patches must be equal to the bit, on
 every road type that has a record: rough 1 cm grids with NaN holes and ragged NaN edges,
 an OpenCRG road on a curved reference line, meshes, 2D roads (rotated and offset), 3D
-spline roads (open, closed, a hairpin whose branches share a search reach), with random poses (yaw, camber, overlap 0..60 mm, wheels half off the road).
+spline roads (open, closed, a hairpin whose branches share a search reach), the curved view of a
+test drum (bare and at a cleat), with random poses (yaw, camber, overlap 0..60 mm, wheels half off the road).
 """
 
 from pathlib import Path
@@ -46,7 +47,16 @@ def roads(tmp_path_factory):
             "2D stochastic uneven": load_road(ROOT / "roads/stochastic_uneven_class_d.rdf"),
             "3D spline S curve": load_road(ROOT / "roads/spline_s_curve.rdf"),
             "3D spline banked circle (closed)": load_road(ROOT / "roads/spline_circle_banked.rdf"),
-            "3D spline hairpin": hairpin()}
+            "3D spline hairpin": hairpin(),
+            "test drum's view, a cleat at the top": drum_view(ROOT / "roads/drum_cleat.rdf", 0.02),
+            "bare test drum's view": drum_view(ROOT / "roads/drum.rdf", 0.5)}
+
+
+def drum_view(path, after_lead):
+    """The curved view of a test drum (what the rig's wheel queries) with its top
+    ``after_lead`` m past the first cleat's leading edge."""
+    drum = load_road(path)
+    return drum.view(drum.x_center + drum.radius * drum.start_angle + after_lead)
 
 
 def hairpin():

@@ -6,7 +6,8 @@ about 10-15 µs on 4 wheels. Compiled callers (`tireroad.contact.fused`) instead
 road as a record (`kernel_road`) and call `road_query` inside their own loop: the same
 kernel as the road's ``query`` (`grid.bilinear_query_kernel`, `mesh.grid_query_kernel`,
 `crg_kernel.crg_query_kernel`, `rdf2d.road_query_kernel`, `spline.nearest_sample_kernel` with
-`spline.spline_query_kernel`), with the same arguments, so the answers are the same bits.
+`spline.spline_query_kernel`, `drum.drum_view_kernel` for the curved view of a test drum), with
+the same arguments, so the answers are the same bits.
 
 Each record is a namedtuple whose class names the road type: numba types a namedtuple by
 its class and fields, `road_query` picks the kernel from the class at compile time, and
@@ -36,6 +37,7 @@ MeshRecord = namedtuple("MeshRecord", "origin h shape cell_start cell_faces coef
 CrgRecord = namedtuple("CrgRecord", "hu hv z vgrid line par flags hist_x hist_y hist_index hist_state vbin")
 Road2DRecord = namedtuple("Road2DRecord", "c s offset mu_road kind params")
 SplineRecord = namedtuple("SplineRecord", "buckets reach query")     # `SplineRoad`'s tuples, as it passes them
+DrumRecord = namedtuple("DrumRecord", "top constants")      # a `DrumView`: its top, `DrumRoad.kernel_constants`
 
 
 def kernel_road(road):
@@ -44,6 +46,7 @@ def kernel_road(road):
     if not jit.ENABLED:
         return None
     from tireroad.roads.crg import DIFF_STEP, CrgRoad
+    from tireroad.roads.drum import DrumView
     from tireroad.roads.grid import GridRoad
     from tireroad.roads.mesh import GridBackend, MeshRoad
     from tireroad.roads.rdf2d import Road2D
@@ -72,6 +75,8 @@ def kernel_road(road):
                             np.ascontiguousarray(params, dtype=float))
     if isinstance(road, SplineRoad):
         return SplineRecord(road._buckets, float(road._reach), road._kernel_data())
+    if isinstance(road, DrumView):
+        return DrumRecord(float(road.top), road.drum.kernel_constants())
     return None
 
 
@@ -103,6 +108,7 @@ if jit.ENABLED:
     @overload(road_query, jit_options={"nogil": True, "error_model": "numpy"})
     def _road_query(road, x, y):
         from tireroad.roads.crg_kernel import crg_query_kernel
+        from tireroad.roads.drum import drum_view_kernel
         from tireroad.roads.grid import bilinear_query_kernel
         from tireroad.roads.mesh import grid_query_kernel
         from tireroad.roads.rdf2d import road_query_kernel
@@ -134,4 +140,8 @@ if jit.ENABLED:
                 xs, ys, nearest, near = nearest_sample_kernel(x, y, *road.buckets, road.reach)
                 return spline_query_kernel(xs, ys, nearest, near, *road.query)
             return spline
+        if kind is DrumRecord:
+            def drum(road, x, y):
+                return drum_view_kernel(x, y, road.top, *road.constants)
+            return drum
         return None
