@@ -563,20 +563,16 @@ def spline_query_kernel(x, y, nearest, near, knots, coef, bank_coef, u_samples, 
     n = x.shape[0]
     z, normal = np.full(n, np.nan), np.empty((n, 3))
     mu, inside = np.zeros(n), np.zeros(n, np.bool_)
-    u, lo, hi = np.empty(n), np.empty(n), np.empty(n)
-    piece = np.full(n, -1, np.int64)             # each point's last spline piece
     for i in range(n):
         normal[i, 0], normal[i, 1], normal[i, 2] = 0.0, 0.0, 1.0
-        u0 = u_samples[nearest[i]]
-        lo[i], hi[i], u[i] = u0 - h, u0 + h, u0
-        if not closed:
-            lo[i], hi[i] = max(lo[i], 0.0), min(hi[i], u_total)
-    for i in range(n):
         if not near[i]:
             continue
+        u0 = u_samples[nearest[i]]
+        lo, hi, u, j = u0 - h, u0 + h, u0, -1          # j: the point's last spline piece
+        if not closed:
+            lo, hi = max(lo, 0.0), min(hi, u_total)
         for _ in range(NEWTON_STEPS):
-            _, j, t = _local_piece(knots, u[i], u_total, closed, piece[i])
-            piece[i] = j
+            _, j, t = _local_piece(knots, u, u_total, closed, j)
             a0, b0, c0, d0 = coef[0, j, 0], coef[1, j, 0], coef[2, j, 0], coef[3, j, 0]
             a1, b1, c1, d1 = coef[0, j, 1], coef[1, j, 1], coef[2, j, 1], coef[3, j, 1]
             rx = (((a0 * t + b0) * t + c0) * t + d0) - x[i]
@@ -586,19 +582,16 @@ def spline_query_kernel(x, y, nearest, near, knots, coef, bank_coef, u_samples, 
             f = rx * f0 + ry * f1
             fp = f0 ** 2 + f1 ** 2 + rx * s0 + ry * s1
             if f < 0:
-                lo[i] = u[i]
+                lo = u
             if f > 0:
-                hi[i] = u[i]
-            step = u[i] - f / fp if fp > 0 else np.nan
-            new = step if (step >= lo[i] and step <= hi[i]) else 0.5 * (lo[i] + hi[i])
-            change = abs(new - u[i])
-            u[i] = new
+                hi = u
+            step = u - f / fp if fp > 0 else np.nan
+            new = step if (step >= lo and step <= hi) else 0.5 * (lo + hi)
+            change = abs(new - u)
+            u = new
             if not change > NEWTON_TOL:
                 break
-    for i in range(n):
-        if not near[i]:
-            continue
-        uw, j, t = _local_piece(knots, u[i], u_total, closed, piece[i])
+        uw, j, t = _local_piece(knots, u, u_total, closed, j)
         cx = cy = cz = dx = dy = dz = ex = ey = 0.0
         for k in range(3):
             a, b, c, d = coef[0, j, k], coef[1, j, k], coef[2, j, k], coef[3, j, k]
