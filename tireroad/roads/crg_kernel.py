@@ -890,6 +890,19 @@ def _unit_normals(normal):
 
 
 @_inlined
+def _binned_cell(v, vpos, vbin, vbin_inv, vbin_last, nv):
+    """The long-section cell of v on uneven long sections (the one `_index_v`'s bisection
+    finds): from the bins ``vbin`` (`CrgTables.vbin`), walked down or up to the cell that
+    holds v (inlined: no call)."""
+    iv = vbin[min(max(int((v - vpos[0]) * vbin_inv), 0), vbin_last)]
+    while iv > 0 and v < vpos[iv]:
+        iv -= 1
+    while iv < nv - 2 and v >= vpos[iv + 1]:
+        iv += 1
+    return iv
+
+
+@_inlined
 def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside):
     """The points of `crg_query_kernel` that its shortcut answers from their own cell alone:
     answered here into ``zq``, ``normal``, ``mu``, ``inside`` (m, -, -, -; the normals
@@ -943,11 +956,7 @@ def _core_pass(uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu,
                 elif v < vpos[iv] and iv > zero and v >= vpos[iv - one]:
                     iv -= one                        # or down
                 else:
-                    iv = np.uint64(vbin[min(max(int((v - vpos[0]) * vbin_inv), 0), vbin_last)])
-                while iv > zero and v < vpos[iv]:
-                    iv -= one
-                while iv < iv_top and v >= vpos[iv + one]:
-                    iv += one
+                    iv = np.uint64(_binned_cell(v, vpos, vbin, vbin_inv, vbin_last, nv))   # else from the bins
                 iv_last = iv
                 iv1 = iv + one
             fv = min(max((v - vpos[iv]) * vinv[iv], 0.0), 1.0)
@@ -1022,19 +1031,6 @@ def crg_query_kernel(x, y, hu, hv, z, vgrid, line, par, flags, hist_x, hist_y, h
     _full_pass(pending, npend, uu, vv, hu, hv, z, vgrid, line, par, flags, vbin, zq, normal, mu, inside)
     _unit_normals(normal)
     return zq, normal, mu, inside
-
-
-@_inlined
-def _binned_cell(v, vpos, vbin, vbin_inv, vbin_last, nv):
-    """The long-section cell of v on uneven long sections (the one `_index_v`'s bisection
-    finds): from the bins ``vbin`` (`CrgTables.vbin`), walked down or up to the cell that
-    holds v (inlined: no call)."""
-    iv = vbin[min(max(int((v - vpos[0]) * vbin_inv), 0), vbin_last)]
-    while iv > 0 and v < vpos[iv]:
-        iv -= 1
-    while iv < nv - 2 and v >= vpos[iv + 1]:
-        iv += 1
-    return iv
 
 
 @_inlined
